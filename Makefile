@@ -1,0 +1,35 @@
+# Two set-up commands for people (README): `make demo` and `make test`.
+# Environments are created on first use and reinstalled only when their requirements change,
+# so running a target twice installs nothing the second time.
+PYTHON ?= python3.11
+VENV := .venv
+VENV42 := .venv-blender42
+PY := $(VENV)/bin/python
+PY42 := $(VENV42)/bin/python
+
+.PHONY: install test test-blender42 demo package clean
+
+install: $(VENV)/.installed
+
+$(VENV)/.installed: requirements.txt
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet -r requirements.txt
+	touch $@
+
+$(VENV42)/.installed: requirements-blender42.txt
+	test -x $(PY42) || $(PYTHON) -m venv $(VENV42)
+	$(PY42) -m pip install --quiet -r requirements-blender42.txt
+	touch $@
+
+package: $(VENV)/.installed
+	$(PY) -m tools.extension build --out dist
+
+test: $(VENV)/.installed $(VENV42)/.installed
+	$(PY) -m pytest tests
+	PSTRUCT_BLENDER_TESTS_ONLY=1 $(PY42) -m pytest tests/blender
+
+demo: $(VENV)/.installed
+	$(PY) -m demo
+
+clean:
+	rm -rf dist demo/out

@@ -1,0 +1,47 @@
+"""The Blender add-on: a thin layer that gathers arrays from the scene and calls dataset_tools.
+
+One registration list, registered in order and unregistered in reverse; properties, keymaps and
+handlers are added in register() and removed in unregister(), so disabling the add-on leaves
+Blender as it was.
+"""
+
+import bpy
+from bpy.app.handlers import persistent
+
+from . import operators, palette, ui
+
+CLASSES = palette.CLASSES_TO_REGISTER + operators.CLASSES_TO_REGISTER + ui.CLASSES_TO_REGISTER
+
+
+@persistent
+def _on_load(*_args):
+    """Give every scene of a newly opened file the default palette and fresh counts."""
+    for scene in bpy.data.scenes:
+        palette.ensure_palette(scene)
+        palette.refresh_statistics(scene)
+
+
+def _initialise_open_file():
+    _on_load()
+    return None  # run once
+
+
+def register():
+    for cls in CLASSES:
+        bpy.utils.register_class(cls)
+    palette.register_properties()
+    ui.register_menus()
+    ui.register_keymaps()
+    bpy.app.handlers.load_post.append(_on_load)
+    bpy.app.timers.register(_initialise_open_file, first_interval=0.0)
+
+
+def unregister():
+    if bpy.app.timers.is_registered(_initialise_open_file):
+        bpy.app.timers.unregister(_initialise_open_file)
+    bpy.app.handlers.load_post.remove(_on_load)
+    ui.unregister_keymaps()
+    ui.unregister_menus()
+    palette.unregister_properties()
+    for cls in reversed(CLASSES):
+        bpy.utils.unregister_class(cls)

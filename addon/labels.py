@@ -1,0 +1,149 @@
+"""Reading and writing the `semantic_class` face attribute, in Object Mode and in Edit Mode.
+
+Labels live on the mesh as an INT FACE attribute, so Blender itself keeps them through save and
+reload, joining, separating and modifiers. A CORNER colour attribute mirrors them for display in
+Solid mode; it is derived data, rewritten whenever labels change.
+"""
+
+import bmesh
+import numpy as np
+
+from ..dataset_tools.classes import LABEL_ATTRIBUTE, UNLABELED
+
+COLOR_ATTRIBUTE = "semantic_color"
+
+
+class LabelError(Exception):
+    """An object whose labels can't be read or written; the message says how to fix it."""
+
+
+def check_editable(obj) -> None:
+    """Raise LabelError if `obj`'s labels can't be edited (no mesh, no faces, linked, bad attribute)."""
+    if obj.type != 'MESH':
+        raise LabelError(f"'{obj.name}' is a {obj.type.lower()}, not a mesh")
+    mesh = obj.data
+    if obj.library is not None or mesh.library is not None:
+        source = (obj.library or mesh.library).filepath
+        raise LabelError(f"'{obj.name}' is linked from {source} and can't be edited; "
+                         "make it local first (Object > Relations > Make Local)")
+    if obj.mode != 'EDIT' and len(mesh.polygons) == 0:
+        raise LabelError(f"'{obj.name}' has no faces")
+    attribute = mesh.attributes.get(LABEL_ATTRIBUTE)
+    if attribute is not None and (attribute.data_type != 'INT' or attribute.domain != 'FACE'):
+        raise LabelError(f"'{obj.name}' already has a '{LABEL_ATTRIBUTE}' attribute of type "
+                         f"{attribute.data_type} on {attribute.domain}, not INT on FACE; rename or "
+                         "remove it in Object Data Properties > Attributes")
+
+
+def read_labels(mesh) -> np.ndarray:
+    """(faces,) int32 labels of an Object Mode mesh; zeros when it has no attribute yet."""
+    labels = np.zeros(len(mesh.polygons), dtype=np.int32)
+    attribute = mesh.attributes.get(LABEL_ATTRIBUTE)
+    if attribute is not None:
+        attribute.data.foreach_get("value", labels)
+    return labels
+
+
+def write_labels(mesh, labels: np.ndarray, palette_colors: np.ndarray) -> None:
+    """Store (faces,) labels on an Object Mode mesh and refresh its class colours."""
+    attribute = mesh.attributes.get(LABEL_ATTRIBUTE) or mesh.attributes.new(LABEL_ATTRIBUTE, 'INT', 'FACE')
+    attribute.data.foreach_set("value", np.ascontiguousarray(labels, dtype=np.int32))
+    write_colors(mesh, labels, palette_colors)
+    mesh.update()
+
+
+def write_colors(mesh, labels: np.ndarray, palette_colors: np.ndarray) -> None:
+    """Write the class colour of each face to all its corners (Object Mode mesh)."""
+    colors = mesh.color_attributes.get(COLOR_ATTRIBUTE)
+    if colors is None:
+        colors = mesh.color_attributes.new(COLOR_ATTRIBUTE, 'BYTE_COLOR', 'CORNER')
+    loop_totals = np.zeros(len(mesh.polygons), dtype=np.int32)
+    mesh.polygons.foreach_get("loop_total", loop_totals)
+    per_corner = np.repeat(lookup(palette_colors, labels), loop_totals, axis=0)
+    colors.data.foreach_set("color", per_corner.ravel())
+
+
+def lookup(palette_colors: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """(n, 4) RGBA colours of `labels`; ids outside the palette show as unlabeled."""
+    safe = np.where((labels >= 0) & (labels < len(palette_colors)), labels, UNLABELED)
+    rgb = palette_colors[safe]
+    return np.concatenate([rgb, np.ones((len(rgb), 1), dtype=rgb.dtype)], axis=1)
+
+
+class EditLabels:
+    """Labels of a mesh in Edit Mode, through bmesh, with the colour layer kept in sync."""
+
+    def __init__(self, obj):
+        self.mesh = obj.data
+        self.bm = bmesh.from_edit_mesh(obj.data)
+        self.layer = self.bm.faces.layers.int.get(LABEL_ATTRIBUTE)
+
+    def get(self, face) -> int:
+        return face[self.layer] if self.layer is not None else UNLABELED
+
+    def assign_selected(self, label: int, palette_colors: np.ndarray) -> int:
+        """Label the selected faces and colour their corners; returns how many were labeled."""
+        if not any(face.select for face in self.bm.faces):
+            return 0
+        # Layers are created before faces are touched: adding a layer invalidates face references.
+        if self.layer is None:
+            self.layer = self.bm.faces.layers.int.new(LABEL_ATTRIBUTE)
+        colors = self.bm.loops.layers.color.get(COLOR_ATTRIBUTE) or self.bm.loops.layers.color.new(COLOR_ATTRIBUTE)
+        rgba = tuple(lookup(palette_colors, np.array([label]))[0])
+        count = 0
+        for face in self.bm.faces:
+            if face.select:
+                face[self.layer] = label
+                for loop in face.loops:
+                    loop[colors] = rgba
+                count += 1
+        return count
+
+    def commit(self) -> None:
+        bmesh.update_edit_mesh(self.mesh, loop_triangles=False, destructive=False)
+
+
+def labels_and_areas(obj) -> tuple[np.ndarray, np.ndarray]:
+    """(faces,) labels and world-space areas of a mesh object in Object or Edit Mode."""
+    if obj.mode != 'EDIT':
+        return read_labels(obj.data), face_areas(obj)
+    edit = EditLabels(obj)
+    edit.bm.faces.ensure_lookup_table()
+    edit.bm.faces.index_update()
+    values = np.array([edit.get(face) for face in edit.bm.faces], dtype=np.int32)
+    loop_triangles = edit.bm.calc_loop_triangles()
+    if not loop_triangles:
+        return values, np.zeros(len(values))
+    corners = np.array([[loop.vert.co[:] for loop in tri] for tri in loop_triangles])
+    owner = np.array([tri[0].face.index for tri in loop_triangles])
+    return values, _triangle_areas_by_face(_to_world(obj, corners.reshape(-1, 3)).reshape(-1, 3, 3), owner, len(values))
+
+
+def _to_world(obj, positions: np.ndarray) -> np.ndarray:
+    matrix = np.array(obj.matrix_world, dtype=np.float64)
+    return positions @ matrix[:3, :3].T + matrix[:3, 3]
+
+
+def _triangle_areas_by_face(triangles, owner, face_count) -> np.ndarray:
+    cross = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
+    return np.bincount(owner, weights=np.linalg.norm(cross, axis=1) / 2, minlength=face_count)
+
+
+def world_triangles(obj) -> tuple[np.ndarray, np.ndarray]:
+    """(t, 3, 3) world-space triangles of an Object Mode mesh and the face index of each."""
+    mesh = obj.data
+    mesh.calc_loop_triangles()
+    count = len(mesh.loop_triangles)
+    corners = np.zeros(count * 3, dtype=np.int32)
+    faces = np.zeros(count, dtype=np.int32)
+    mesh.loop_triangles.foreach_get("vertices", corners)
+    mesh.loop_triangles.foreach_get("polygon_index", faces)
+    positions = np.zeros(len(mesh.vertices) * 3, dtype=np.float64)
+    mesh.vertices.foreach_get("co", positions)
+    return _to_world(obj, positions.reshape(-1, 3))[corners.reshape(-1, 3)], faces
+
+
+def face_areas(obj) -> np.ndarray:
+    """World-space area of each face of an Object Mode mesh."""
+    triangles, faces = world_triangles(obj)
+    return _triangle_areas_by_face(triangles, faces, len(obj.data.polygons))

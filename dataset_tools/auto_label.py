@@ -1,0 +1,157 @@
+"""Geometric auto-label: propose classes for a room's faces from normals and what lies behind.
+
+A face bounds the room when nothing of similar orientation lies behind it: a ray cast from the
+face away from the room (against its normal) meets no other face of that orientation. A closet
+front has the wall behind it, a table top the floor below it, a shelf bottom the ceiling above
+it; walls, floors and ceilings have nothing. This is invariant to room shape and rotation and
+needs no height thresholds, but it must see one room at a time (behind one room's wall stands
+the next room's far wall), so callers group faces by room. Faces set back a few centimetres
+behind a wall's plane, inside its extent, sit in an opening: parallel ones are windows (or doors
+when they reach the floor), the others are the opening's reveals (wall).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .classes import CEILING, DOOR, FLOOR, OBJECT, SLANTED_CEILING, UNLABELED, WALL, WINDOW
+from .mesh import face_normals_and_areas
+from .raycast import rays_hit_any
+
+
+@dataclass(frozen=True)
+class AutoLabelSettings:
+    horizontal_tolerance_deg: float = 10.0  # a face within this of horizontal is floor/ceiling
+    vertical_tolerance_deg: float = 10.0  # within this of vertical is a wall candidate
+    facing_deg: float = 80.0  # a face behind counts if it faces back within this angle
+    opening_depth: float = 0.5  # m; how far behind a wall plane an opening's faces may sit
+    min_wall_area: float = 0.5  # m^2; smaller vertical planes host no openings
+
+
+def propose_labels(triangles: np.ndarray, settings: AutoLabelSettings = AutoLabelSettings()) -> np.ndarray:
+    """Class id per face of one room. triangles : (m, 3, 3) float in metres, z up."""
+    triangles = np.asarray(triangles, float).reshape(-1, 3, 3)
+    normals, areas = face_normals_and_areas(triangles)
+    centroids = triangles.mean(axis=1)
+    nz = normals[:, 2]
+    cos_h = np.cos(np.radians(settings.horizontal_tolerance_deg))
+    sin_v = np.sin(np.radians(settings.vertical_tolerance_deg))
+    valid = areas > 1e-12
+    up = valid & (nz >= cos_h)
+    down = valid & (nz <= -cos_h)
+    slanted = valid & (nz > -cos_h) & (nz < -sin_v)
+    vertical = valid & (np.abs(nz) <= sin_v)
+
+    candidates = np.flatnonzero(up | down | slanted | vertical)
+    bounding = np.zeros(len(triangles), dtype=bool)
+    bounding[candidates] = _nothing_behind(triangles, normals, centroids, candidates, valid,
+                                           np.cos(np.radians(settings.facing_deg)))
+    labels = np.full(len(triangles), OBJECT, dtype=np.int32)
+    labels[bounding & up] = FLOOR
+    labels[bounding & down] = CEILING
+    labels[bounding & slanted] = SLANTED_CEILING
+    labels[bounding & vertical] = WALL
+    _resolve_walls(labels, triangles, normals, areas, centroids, bounding, vertical, settings)
+    return labels
+
+
+def merge_proposal(current: np.ndarray, proposed: np.ndarray, overwrite: bool = False) -> np.ndarray:
+    """The labels after auto-label: proposals fill unlabeled faces only, unless `overwrite`."""
+    if overwrite:
+        return proposed.astype(np.int32)
+    return np.where(current == UNLABELED, proposed, current).astype(np.int32)
+
+
+def _nothing_behind(triangles, normals, centroids, candidates, valid, min_cos) -> np.ndarray:
+    """For each candidate face, whether a ray away from the room meets no similar-facing face.
+
+    Candidates are processed in groups of near-identical normals so each group is tested only
+    against the faces oriented like it (a tenth of a furnished room, typically).
+    """
+    scale = max(float(np.ptp(triangles.reshape(-1, 3), axis=0).max()), 1.0)
+    result = np.ones(len(candidates), dtype=bool)
+    keys = np.round(normals[candidates] * 4).astype(np.int64)  # ~15 degree bins
+    _, group_of = np.unique(keys, axis=0, return_inverse=True)
+    for group in np.unique(group_of):
+        members = np.flatnonzero(group_of.reshape(-1) == group)
+        faces = candidates[members]
+        mean = normals[faces].mean(axis=0)
+        mean /= np.linalg.norm(mean)
+        spread = np.degrees(np.arccos(np.clip(normals[faces] @ mean, -1, 1))).max()
+        reach = np.cos(np.radians(min(180.0, np.degrees(np.arccos(min_cos)) + spread)))
+        blockers = np.flatnonzero(valid & (normals @ mean > reach))
+        origins = centroids[faces] - normals[faces] * (1e-5 * scale)
+        hit = rays_hit_any(origins, -normals[faces], triangles[blockers],
+                           pair_filter=(normals[faces], normals[blockers], min_cos))
+        result[members] = ~hit
+    return result
+
+
+def _resolve_walls(labels, triangles, normals, areas, centroids, bounding, vertical, settings) -> None:
+    """Sort out what the behind-test alone gets wrong near a wall's openings.
+
+    Wall planes are the clusters of bounding vertical faces. A face whose ray left the room
+    through one of them (crossing the plane inside its extent) looked out through a doorway or
+    window: it is furniture, not wall. Faces set back behind a wall plane inside its extent sit
+    in an opening: parallel ones are windows, or doors when they reach the floor; bounding
+    others are the opening's reveals (wall).
+    """
+    planes = _wall_planes(triangles, normals, areas, centroids, bounding & vertical, settings.min_wall_area)
+    for plane in planes:
+        through = np.flatnonzero(bounding & vertical & ~plane.members)
+        origins, directions = centroids[through], -normals[through]
+        towards = directions @ plane.normal
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (plane.offset - origins @ plane.normal) / towards
+            crossing = origins + t[:, None] * directions
+        passed = (towards < -1e-6) & (t > 0.02) & plane.contains(crossing)
+        labels[through[passed]] = OBJECT
+        bounding[through[passed]] = False
+    floor_faces = labels == FLOOR
+    floor_level = triangles[floor_faces][..., 2].min() if floor_faces.any() else triangles[..., 2].min()
+    reaches_floor = triangles[..., 2].min(axis=1) <= floor_level + 0.05
+    for plane in planes:
+        if not bounding[plane.members].any():
+            continue  # the cluster turned out to be furniture seen through an opening
+        gap = plane.offset - centroids @ plane.normal
+        inside = (gap > 0.005) & (gap < settings.opening_depth) & plane.contains(centroids)
+        parallel = inside & (normals @ plane.normal > 0.9)
+        labels[inside & ~parallel & bounding] = WALL
+        labels[parallel & reaches_floor] = DOOR
+        labels[parallel & ~reaches_floor] = WINDOW
+
+
+@dataclass
+class _WallPlane:
+    """A cluster of coplanar bounding vertical faces and its extent in (along, z)."""
+
+    normal: np.ndarray
+    offset: float
+    members: np.ndarray  # (m,) bool
+    along: np.ndarray
+    u_range: tuple[float, float]
+    z_range: tuple[float, float]
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        u, z = points @ self.along, points[:, 2]
+        return (u > self.u_range[0]) & (u < self.u_range[1]) & (z > self.z_range[0]) & (z < self.z_range[1])
+
+
+def _wall_planes(triangles, normals, areas, centroids, wall_faces, min_area) -> list[_WallPlane]:
+    """Greedy clustering of wall faces into planes (1 cm, 2.5 degrees), largest face first."""
+    planes = []
+    unassigned = wall_faces.copy()
+    for seed in np.argsort(-areas):
+        if not unassigned[seed]:
+            continue
+        n, d = normals[seed], float(normals[seed] @ centroids[seed])
+        members = unassigned & (normals @ n > 0.999) & (np.abs(centroids @ n - d) < 0.01)
+        unassigned &= ~members
+        if areas[members].sum() < min_area:
+            continue
+        along = np.cross([0.0, 0.0, 1.0], n)
+        corners = triangles[members].reshape(-1, 3)
+        u = corners @ along
+        planes.append(_WallPlane(n, d, members, along, (u.min(), u.max()),
+                                 (corners[:, 2].min(), corners[:, 2].max())))
+    return planes

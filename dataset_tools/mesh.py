@@ -1,0 +1,80 @@
+"""Labeled triangle meshes: the one in-memory mesh type of the toolkit.
+
+A `LabeledMesh` is what the add-on gathers from a Blender object and what the toolkit builds,
+writes and voxelizes: vertices, triangles and one class id per triangle.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class LabeledMesh:
+    """vertices : (n, 3) float64, faces : (m, 3) int64 (counter-clockwise seen from the front),
+    labels : (m,) int32 class ids (0 = unlabeled)."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    labels: np.ndarray
+
+    def __post_init__(self):
+        self.vertices = np.asarray(self.vertices, dtype=np.float64).reshape(-1, 3)
+        self.faces = np.asarray(self.faces, dtype=np.int64).reshape(-1, 3)
+        self.labels = np.asarray(self.labels, dtype=np.int32).reshape(-1)
+        if len(self.labels) != len(self.faces):
+            raise ValueError(f"{len(self.faces)} faces but {len(self.labels)} labels")
+
+    @property
+    def triangles(self) -> np.ndarray:
+        """(m, 3, 3) float64 corner positions."""
+        return self.vertices[self.faces]
+
+    def transformed(self, matrix: np.ndarray) -> "LabeledMesh":
+        """A copy with vertices moved by a 4x4 rigid transform."""
+        matrix = np.asarray(matrix, dtype=np.float64)
+        return LabeledMesh(self.vertices @ matrix[:3, :3].T + matrix[:3, 3], self.faces, self.labels)
+
+
+def concatenate(meshes) -> LabeledMesh:
+    """One mesh holding all of `meshes` (faces re-indexed)."""
+    meshes = list(meshes)
+    if not meshes:
+        return LabeledMesh(np.zeros((0, 3)), np.zeros((0, 3), int), np.zeros(0, int))
+    offsets = np.cumsum([0] + [len(m.vertices) for m in meshes[:-1]])
+    return LabeledMesh(
+        np.concatenate([m.vertices for m in meshes]),
+        np.concatenate([m.faces + o for m, o in zip(meshes, offsets)]),
+        np.concatenate([m.labels for m in meshes]),
+    )
+
+
+def face_normals_and_areas(triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit normals (m, 3) and areas (m,) of (m, 3, 3) triangles; degenerate ones get a zero normal."""
+    cross = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
+    doubled = np.linalg.norm(cross, axis=1)
+    normals = np.divide(cross, doubled[:, None], out=np.zeros_like(cross), where=doubled[:, None] > 0)
+    return normals, doubled / 2.0
+
+
+def quad(corners, label: int) -> LabeledMesh:
+    """Two triangles from 4 corners given counter-clockwise as seen from the front."""
+    return LabeledMesh(np.asarray(corners, float), [[0, 1, 2], [0, 2, 3]], [label, label])
+
+
+def box(size, label: int, center=(0.0, 0.0, 0.0), yaw: float = 0.0) -> LabeledMesh:
+    """A closed box with outward normals; `size` = (sx, sy, sz), rotated by `yaw` radians about z
+    around its centre."""
+    sx, sy, sz = np.asarray(size, float) / 2.0
+    corners = np.array([[x, y, z] for z in (-sz, sz) for y in (-sy, sy) for x in (-sx, sx)])
+    faces = [
+        [0, 2, 3], [0, 3, 1],  # bottom (-z)
+        [4, 5, 7], [4, 7, 6],  # top (+z)
+        [0, 1, 5], [0, 5, 4],  # -y
+        [2, 6, 7], [2, 7, 3],  # +y
+        [0, 4, 6], [0, 6, 2],  # -x
+        [1, 3, 7], [1, 7, 5],  # +x
+    ]
+    c, s = np.cos(yaw), np.sin(yaw)
+    rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return LabeledMesh(corners @ rotation.T + np.asarray(center, float), faces, [label] * 12)

@@ -1,0 +1,30 @@
+"""Real headless Blender for the tests: the extension is installed from its built zip into a
+throwaway user directory and driven through its operators, as an artist would."""
+
+import tempfile
+from pathlib import Path
+
+import pytest
+
+from tools import blender_session
+
+_workdir = Path(tempfile.mkdtemp(prefix="pstruct-blender-"))
+bpy = blender_session.start(_workdir / "user", _workdir / "dist")
+EXTENSION_MODULE = blender_session.EXTENSION_MODULE
+
+
+@pytest.fixture
+def empty_file():
+    """A new empty file (the extension stays enabled) in Object Mode."""
+    bpy.ops.wm.read_homefile(use_empty=True)
+    yield bpy.context
+
+
+@pytest.fixture
+def sample_room(empty_file):
+    """The unlabeled sample room of seed 0, all of its objects selected."""
+    from scene_helpers import select
+
+    bpy.ops.pstruct.add_sample_room(seed=0)
+    select(bpy.data.objects)
+    return bpy.data.collections["Room 0"]

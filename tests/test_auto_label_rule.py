@@ -1,0 +1,51 @@
+"""The geometric auto-label rule on procedural rooms with true labels."""
+
+import numpy as np
+import pytest
+
+from dataset_tools import auto_label, classes
+from dataset_tools.mesh import box, concatenate, face_normals_and_areas
+from dataset_tools.sample_room import sample_room
+
+
+def permanent_area_accuracy(mesh, proposed):
+    _, areas = face_normals_and_areas(mesh.triangles)
+    permanent = np.isin(mesh.labels, classes.PERMANENT_IDS)
+    return areas[permanent & (proposed == mesh.labels)].sum() / areas[permanent].sum()
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_labels_at_least_90_percent_of_permanent_area(seed):
+    mesh = concatenate(part.mesh for part in sample_room(seed))
+    features = set(mesh.labels.tolist())
+    assert {classes.SLANTED_CEILING, classes.WINDOW, classes.DOOR, classes.OBJECT} <= features
+    proposed = auto_label.propose_labels(mesh.triangles)
+    assert permanent_area_accuracy(mesh, proposed) >= 0.9
+
+
+def test_furniture_against_walls_is_not_wall():
+    """A wardrobe flush against a wall and reaching the ceiling is the paper's false wall."""
+    parts = sample_room(3)
+    mesh = concatenate(part.mesh for part in parts)
+    owner = np.repeat([part.name for part in parts], [len(part.mesh.faces) for part in parts])
+    proposed = auto_label.propose_labels(mesh.triangles)
+    assert (proposed[owner == "Wardrobe"] == classes.OBJECT).all()
+    assert (proposed[owner == "Bed"] == classes.OBJECT).all()
+
+
+def test_a_box_alone_is_a_room():
+    """Seen from inside (normals inwards), a bare box is floor, ceiling and four walls."""
+    room = box((4.0, 3.0, 2.5), classes.UNLABELED, center=(2.0, 1.5, 1.25))
+    inward = room.triangles[:, ::-1]
+    proposed = auto_label.propose_labels(inward)
+    normals, _ = face_normals_and_areas(inward)
+    assert (proposed[normals[:, 2] > 0.9] == classes.FLOOR).all()
+    assert (proposed[normals[:, 2] < -0.9] == classes.CEILING).all()
+    assert (proposed[np.abs(normals[:, 2]) < 0.1] == classes.WALL).all()
+
+
+def test_merge_fills_only_unlabeled_unless_overwrite():
+    current = np.array([0, 6, 0, 8])
+    proposed = np.array([1, 1, 2, 2])
+    assert auto_label.merge_proposal(current, proposed).tolist() == [1, 6, 2, 8]
+    assert auto_label.merge_proposal(current, proposed, overwrite=True).tolist() == [1, 1, 2, 2]

@@ -1,0 +1,1 @@
+"""Developer tools that are not shipped: packaging the Blender extension."""

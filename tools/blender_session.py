@@ -1,0 +1,29 @@
+"""Start Blender (the bpy module) with our extension installed from its zip, as a user would.
+
+The extension goes into a throwaway user directory (BLENDER_USER_RESOURCES), so the person's own
+Blender configuration is never touched. Used by the Blender tests and by the demo.
+"""
+
+import os
+from pathlib import Path
+
+from .extension import build
+
+EXTENSION_MODULE = "bl_ext.user_default.permanent_structures"
+
+
+def start(user_dir: Path, dist_dir: Path):
+    """Import bpy with `user_dir` as Blender's user resources, build the extension zip into
+    `dist_dir`, install and enable it. Returns the bpy module. Call once per process: bpy reads
+    BLENDER_USER_RESOURCES when it is first imported."""
+    user_dir = Path(user_dir).resolve()
+    user_dir.mkdir(parents=True, exist_ok=True)
+    os.environ["BLENDER_USER_RESOURCES"] = str(user_dir)
+    zip_path = build(dist_dir)
+    import bpy
+
+    result = bpy.ops.extensions.package_install_files(
+        filepath=str(zip_path), repo="user_default", enable_on_install=True)
+    if result != {'FINISHED'} or EXTENSION_MODULE not in bpy.context.preferences.addons:
+        raise RuntimeError(f"installing {zip_path} failed: {result}")
+    return bpy
