@@ -1,0 +1,1 @@
+"""`make demo`: the whole loop, as far as it is built, on an embedded default scene."""

@@ -1,0 +1,1 @@
+"""Networks, training, evaluation, inference and structure extraction (torch; no bpy)."""
