@@ -15,15 +15,14 @@ CLASSES = palette.CLASSES_TO_REGISTER + operators.CLASSES_TO_REGISTER + ui.CLASS
 
 @persistent
 def _on_load(*_args):
-    """Give every scene of a newly opened file the default palette and fresh counts."""
+    """Give every scene of a newly opened file the default palette and fresh counts.
+
+    A file already open when the add-on is enabled gets its palette from the panel's Set Up
+    button or the first pstruct operator. (A one-shot timer would do it at once, but Blender
+    4.2 crashes at exit when a timer registered in background mode outlives a file load.)"""
     for scene in bpy.data.scenes:
         palette.ensure_palette(scene)
         palette.refresh_statistics(scene)
-
-
-def _initialise_open_file():
-    _on_load()
-    return None  # run once
 
 
 def register():
@@ -33,12 +32,9 @@ def register():
     ui.register_menus()
     ui.register_keymaps()
     bpy.app.handlers.load_post.append(_on_load)
-    bpy.app.timers.register(_initialise_open_file, first_interval=0.0)
 
 
 def unregister():
-    if bpy.app.timers.is_registered(_initialise_open_file):
-        bpy.app.timers.unregister(_initialise_open_file)
     bpy.app.handlers.load_post.remove(_on_load)
     ui.unregister_keymaps()
     ui.unregister_menus()

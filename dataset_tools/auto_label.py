@@ -63,28 +63,14 @@ def merge_proposal(current: np.ndarray, proposed: np.ndarray, overwrite: bool = 
 
 
 def _nothing_behind(triangles, normals, centroids, candidates, valid, min_cos) -> np.ndarray:
-    """For each candidate face, whether a ray away from the room meets no similar-facing face.
-
-    Candidates are processed in groups of near-identical normals so each group is tested only
-    against the faces oriented like it (a tenth of a furnished room, typically).
-    """
+    """For each candidate face, whether a ray from it away from the room (against its normal)
+    meets no face that faces back towards it (normals within acos(min_cos))."""
     scale = max(float(np.ptp(triangles.reshape(-1, 3), axis=0).max()), 1.0)
-    result = np.ones(len(candidates), dtype=bool)
-    keys = np.round(normals[candidates] * 4).astype(np.int64)  # ~15 degree bins
-    _, group_of = np.unique(keys, axis=0, return_inverse=True)
-    for group in np.unique(group_of):
-        members = np.flatnonzero(group_of.reshape(-1) == group)
-        faces = candidates[members]
-        mean = normals[faces].mean(axis=0)
-        mean /= np.linalg.norm(mean)
-        spread = np.degrees(np.arccos(np.clip(normals[faces] @ mean, -1, 1))).max()
-        reach = np.cos(np.radians(min(180.0, np.degrees(np.arccos(min_cos)) + spread)))
-        blockers = np.flatnonzero(valid & (normals @ mean > reach))
-        origins = centroids[faces] - normals[faces] * (1e-5 * scale)
-        hit = rays_hit_any(origins, -normals[faces], triangles[blockers],
-                           pair_filter=(normals[faces], normals[blockers], min_cos))
-        result[members] = ~hit
-    return result
+    blockers = np.flatnonzero(valid)
+    origins = centroids[candidates] - normals[candidates] * (1e-5 * scale)
+    hit = rays_hit_any(origins, -normals[candidates], triangles[blockers],
+                       pair_filter=(normals[candidates], normals[blockers], min_cos))
+    return ~hit
 
 
 def _resolve_walls(labels, triangles, normals, areas, centroids, bounding, vertical, settings) -> None:

@@ -48,3 +48,11 @@ def test_disable_leaves_blender_as_it_was(empty_file):
     bpy.ops.preferences.addon_disable(module=EXTENSION_MODULE)
     assert blender_state() == before
     bpy.ops.preferences.addon_enable(module=EXTENSION_MODULE)  # for the tests that follow
+
+
+def test_every_operator_is_undoable_and_documented():
+    operators = [getattr(bpy.types, name) for name in dir(bpy.types) if name.startswith("PSTRUCT_OT_")]
+    assert len(operators) >= 9
+    for operator in operators:
+        assert {'REGISTER', 'UNDO'} <= set(operator.bl_options), operator.bl_idname
+        assert operator.__doc__ and operator.__doc__.strip(), operator.bl_idname
