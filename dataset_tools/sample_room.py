@@ -11,7 +11,7 @@ import numpy as np
 
 from .classes import CEILING, FLOOR, OBJECT, SLANTED_CEILING
 from .mesh import LabeledMesh, box, concatenate
-from .walls import Opening, WallFrame, door, oriented_polygon, reveals, wall_surface, window
+from .walls import Opening, WallFrame, columns_from_profile, door, oriented_polygon, reveals, wall_surface, window
 
 
 @dataclass
@@ -54,10 +54,10 @@ def sample_room(seed: int = 0, rotated: bool = True) -> list[Part]:
     west_door = Opening(0.35, 1.25, 0.0, 2.05)
 
     walls = concatenate([
-        wall_surface(south, [(0, knee), (width, knee)]),
-        wall_surface(north, [(0, height), (width, height)], [north_window]),
-        wall_surface(west, [(0, height), (depth - slope_end, height), (depth, knee)], [west_door]),
-        wall_surface(east, [(0, knee), (slope_end, height), (depth, height)], [east_window]),
+        wall_surface(south, columns_from_profile([(0, knee), (width, knee)])),
+        wall_surface(north, columns_from_profile([(0, height), (width, height)]), [north_window]),
+        wall_surface(west, columns_from_profile([(0, height), (depth - slope_end, height), (depth, knee)]), [west_door]),
+        wall_surface(east, columns_from_profile([(0, knee), (slope_end, height), (depth, height)]), [east_window]),
         reveals(north, north_window, thickness),
         reveals(east, east_window, thickness),
         reveals(west, west_door, thickness),

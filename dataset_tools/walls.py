@@ -46,36 +46,53 @@ def oriented_polygon(corners, normal, label: int) -> LabeledMesh:
     return LabeledMesh(corners, faces, [label] * len(faces))
 
 
-def wall_surface(frame: WallFrame, top_profile, openings=(), label: int = WALL) -> LabeledMesh:
-    """The wall's room-side surface between u = top_profile[0][0] and top_profile[-1][0].
+@dataclass(frozen=True)
+class WallColumn:
+    """A vertical strip of wall between u0 and u1: flat bottom, straight (maybe sloped) top."""
 
-    top_profile : [(u, v_top), ...] piecewise-linear top edge (sloped under a slanted ceiling).
-    The surface is cut into columns at every profile and opening break, so each column has a
-    straight top and the openings are left out exactly.
+    u0: float
+    u1: float
+    bottom: float
+    top0: float
+    top1: float
+
+
+def columns_from_profile(top_profile, bottom: float = 0.0) -> list[WallColumn]:
+    """Columns under a piecewise-linear top edge [(u, v_top), ...] (increasing u)."""
+    return [WallColumn(ua, ub, bottom, va, vb) for (ua, va), (ub, vb) in zip(top_profile[:-1], top_profile[1:]) if ub > ua]
+
+
+def wall_surface(frame: WallFrame, columns, openings=(), label: int = WALL) -> LabeledMesh:
+    """The wall's room-side surface over `columns`, with `openings` left out exactly.
+
+    Each column is cut again at the openings' edges, so every piece is a rectangle or, at the
+    top, a trapezoid under the column's straight top edge.
     """
-    profile = np.asarray(top_profile, float)
-    us = set(profile[:, 0].tolist())
-    for o in openings:
-        us.update((o.u0, o.u1))
-    us = sorted(us)
     pieces = []
-    for ua, ub in zip(us[:-1], us[1:]):
-        if ub - ua < 1e-9:
-            continue
-        top_a, top_b = np.interp([ua, ub], profile[:, 0], profile[:, 1])
-        mid = (ua + ub) / 2
-        holes = [o for o in openings if o.u0 <= mid <= o.u1]
-        vs = sorted({0.0, *[o.v0 for o in holes], *[o.v1 for o in holes]})
-        if vs[-1] > min(top_a, top_b) + 1e-9:
-            raise ValueError(f"an opening reaches above the wall's top at u = {mid:.2f} m")
-        for va, vb in zip(vs[:-1], vs[1:]):
-            if vb - va < 1e-9 or any(o.v0 <= (va + vb) / 2 <= o.v1 for o in holes):
-                continue
-            cell = [frame.point(ua, va), frame.point(ub, va), frame.point(ub, vb), frame.point(ua, vb)]
-            pieces.append(oriented_polygon(cell, frame.normal, label))
-        top = [frame.point(ua, vs[-1]), frame.point(ub, vs[-1]), frame.point(ub, top_b), frame.point(ua, top_a)]
-        pieces.append(oriented_polygon(top, frame.normal, label))
+    for column in columns:
+        us = sorted({column.u0, column.u1, *[u for o in openings for u in (o.u0, o.u1) if column.u0 < u < column.u1]})
+        for ua, ub in zip(us[:-1], us[1:]):
+            top_a, top_b = np.interp([ua, ub], [column.u0, column.u1], [column.top0, column.top1])
+            mid = (ua + ub) / 2
+            holes = [o for o in openings if o.u0 <= mid <= o.u1]
+            vs = sorted({column.bottom, *[v for o in holes for v in (o.v0, o.v1) if v > column.bottom]})
+            if vs[-1] > min(top_a, top_b) + 1e-9:
+                raise ValueError(f"an opening reaches above the wall's top at u = {mid:.2f} m")
+            for va, vb in zip(vs[:-1], vs[1:]):
+                if vb - va < 1e-9 or any(o.v0 <= (va + vb) / 2 <= o.v1 for o in holes):
+                    continue
+                cell = [frame.point(ua, va), frame.point(ub, va), frame.point(ub, vb), frame.point(ua, vb)]
+                pieces.append(oriented_polygon(cell, frame.normal, label))
+            if max(top_a, top_b) - vs[-1] > 1e-9:
+                top = [frame.point(ua, vs[-1]), frame.point(ub, vs[-1]), frame.point(ub, top_b), frame.point(ua, top_a)]
+                pieces.append(_polygon_without_repeats(top, frame.normal, label))
     return concatenate(pieces)
+
+
+def _polygon_without_repeats(corners, normal, label) -> LabeledMesh:
+    """A quad that may have collapsed to a triangle (a sloped top meeting the bottom)."""
+    unique = [c for i, c in enumerate(corners) if not np.allclose(c, corners[i - 1])]
+    return oriented_polygon(unique, normal, label)
 
 
 def reveals(frame: WallFrame, opening: Opening, thickness: float) -> LabeledMesh:
@@ -110,31 +127,36 @@ def window(frame: WallFrame, opening: Opening, thickness: float, frame_width: fl
     return concatenate(pieces)
 
 
-def door(frame: WallFrame, opening: Opening, open_angle_deg: float, casing: float = 0.06,
-         casing_depth: float = 0.02, leaf_thickness: float = 0.04) -> LabeledMesh:
-    """Door frame casing around the opening on the room side, and a leaf hinged at u0.
-
-    The closed leaf sits 2 cm inside the opening; `open_angle_deg` swings it into the room.
-    """
+def door_casing(frame: WallFrame, opening: Opening, casing: float = 0.06, casing_depth: float = 0.02) -> LabeledMesh:
+    """The door frame: jambs and head around the opening on the room side, labeled door frame."""
     o = opening
-    along, normal = frame.along, frame.normal
-    yaw_along = np.arctan2(along[1], along[0])
+    yaw_along = np.arctan2(frame.along[1], frame.along[0])
 
     def casing_box(u0, u1, v0, v1):
         center = frame.point((u0 + u1) / 2, (v0 + v1) / 2, -casing_depth / 2)
         return box((u1 - u0, casing_depth, v1 - v0), DOOR_FRAME, center, yaw_along)
 
-    pieces = [
-        casing_box(o.u0 - casing, o.u0, 0.0, o.v1 + casing),
-        casing_box(o.u1, o.u1 + casing, 0.0, o.v1 + casing),
+    return concatenate([
+        casing_box(o.u0 - casing, o.u0, o.v0, o.v1 + casing),
+        casing_box(o.u1, o.u1 + casing, o.v0, o.v1 + casing),
         casing_box(o.u0, o.u1, o.v1, o.v1 + casing),
-    ]
+    ])
+
+
+def door_leaf(frame: WallFrame, opening: Opening, open_angle_deg: float, thickness: float = 0.04) -> LabeledMesh:
+    """A door leaf hinged at the opening's u0 side, 2 cm inside the opening when closed and
+    swung into the room by `open_angle_deg`."""
+    o = opening
     angle = np.radians(open_angle_deg)
-    leaf_along = np.cos(angle) * along + np.sin(angle) * normal
-    leaf_across = -np.sin(angle) * along + np.cos(angle) * normal
-    width, height = o.u1 - o.u0 - 0.01, o.v1 - 0.01
-    hinge = frame.point(o.u0 + 0.005, 0.0, 0.02)
-    center = hinge + leaf_along * width / 2 - leaf_across * leaf_thickness / 2 + np.array([0, 0, height / 2 + 0.005])
+    leaf_along = np.cos(angle) * frame.along + np.sin(angle) * frame.normal
+    leaf_across = -np.sin(angle) * frame.along + np.cos(angle) * frame.normal
+    width, height = o.u1 - o.u0 - 0.01, o.v1 - o.v0 - 0.01
+    hinge = frame.point(o.u0 + 0.005, o.v0, 0.02)
+    center = hinge + leaf_along * width / 2 - leaf_across * thickness / 2 + np.array([0, 0, height / 2 + 0.005])
     yaw = np.arctan2(leaf_along[1], leaf_along[0])
-    pieces.append(box((width, leaf_thickness, height), DOOR, center, yaw))
-    return concatenate(pieces)
+    return box((width, thickness, height), DOOR, center, yaw)
+
+
+def door(frame: WallFrame, opening: Opening, open_angle_deg: float) -> LabeledMesh:
+    """Door frame and leaf of one opening."""
+    return concatenate([door_casing(frame, opening), door_leaf(frame, opening, open_angle_deg)])

@@ -1,0 +1,81 @@
+"""Human-readable summaries of every file and folder the toolkit writes (`inspect`)."""
+
+
+from pathlib import Path
+
+import numpy as np
+
+from .classes import BY_ID
+from .house_files import HouseFileError
+from .mesh import face_normals_and_areas
+
+
+def describe(path: Path) -> str:
+    if path.is_dir() and (path / "house.json").exists():
+        return _describe_house(path)
+    if path.is_dir() and list(path.glob("*/house.json")):
+        from .stats import feature_stats, format_stats
+
+        return format_stats(feature_stats(path))
+    if path.name == "house.json":
+        return _describe_house(path.parent)
+    if path.suffix.lower() == ".ply":
+        return _describe_mesh(path)
+    if path.is_dir() or path.suffix.lower() in (".txt", ".json"):
+        return _describe_trajectory(path)
+    raise HouseFileError(f"{path}: don't know this kind of file (expected a house folder, house.json, a .ply mesh or a trajectory)")
+
+
+def _class_table(labels, areas) -> list[str]:
+    lines = [f"  {'class':<16}{'faces':>8}{'area m2':>10}"]
+    for class_id in np.unique(labels):
+        name = BY_ID[int(class_id)].name if int(class_id) in BY_ID else f"custom {class_id}"
+        mask = labels == class_id
+        lines.append(f"  {name:<16}{int(mask.sum()):>8}{areas[mask].sum():>10.2f}")
+    return lines
+
+
+def _describe_mesh(path: Path) -> str:
+    from .ply import read_labeled_mesh
+
+    mesh = read_labeled_mesh(path)
+    _, areas = face_normals_and_areas(mesh.triangles)
+    low, high = mesh.vertices.min(axis=0), mesh.vertices.max(axis=0)
+    return "\n".join([f"{path}: labeled mesh, {len(mesh.faces)} triangles",
+                      f"  bounds {np.round(low, 3).tolist()} to {np.round(high, 3).tolist()} m",
+                      *_class_table(mesh.labels, areas)])
+
+
+def _describe_trajectory(path: Path) -> str:
+    from .trajectory_io import read_trajectory
+
+    trajectory = read_trajectory(path)
+    positions = trajectory.positions
+    k = trajectory.intrinsics
+    return "\n".join([
+        f"{path}: trajectory, {len(trajectory)} poses over {trajectory.timestamps[-1] - trajectory.timestamps[0]:.1f} s",
+        f"  camera heights {positions[:, 2].min():.2f} to {positions[:, 2].max():.2f} m, path length "
+        f"{np.linalg.norm(np.diff(positions, axis=0), axis=1).sum():.1f} m",
+        f"  intrinsics {k.width}x{k.height}, fx {k.fx:.1f}, fy {k.fy:.1f}, cx {k.cx:.1f}, cy {k.cy:.1f} "
+        f"({k.horizontal_fov_deg:.1f} degrees horizontal)",
+    ])
+
+
+def _describe_house(folder: Path) -> str:
+    from .house_files import read_house_json
+
+    data = read_house_json(folder)
+    lines = [f"{folder}: house seed {data['seed']}, {len(data['rooms'])} rooms, rotated {data['rotation_deg']:.1f} degrees, "
+             f"walls {data['wall_thickness']:.2f} m thick, toolkit {data['toolkit_version']}"]
+    for room in data["rooms"]:
+        f = room["features"]
+        extras = [name for name, present in (("slanted ceiling", f["slanted_ceiling"]), ("dormer", f["dormers"]),
+                                             ("floor step", f["floor_step"])) if present]
+        lines.append(f"  {room['room_id']}: {f['shape']} {f['size_m'][0]:.1f} x {f['size_m'][1]:.1f} m, ceiling "
+                     f"{f['ceiling_m'][0]:.2f}-{f['ceiling_m'][1]:.2f} m, {f['windows']} windows, "
+                     f"{f['door_frames']} doors, {len(room['layout']['planes'])} permanent planes, "
+                     f"{len(room['trajectories'])} trajectories" + (f" ({', '.join(extras)})" if extras else ""))
+    return "\n".join(lines)
+
+
+
