@@ -1,13 +1,15 @@
 """Geometric auto-label: propose classes for a room's faces from normals and what lies behind.
 
-A face bounds the room when nothing of similar orientation lies behind it: a ray cast from the
-face away from the room (against its normal) meets no other face of that orientation. A closet
-front has the wall behind it, a table top the floor below it, a shelf bottom the ceiling above
-it; walls, floors and ceilings have nothing. This is invariant to room shape and rotation and
-needs no height thresholds, but it must see one room at a time (behind one room's wall stands
-the next room's far wall), so callers group faces by room. Faces set back a few centimetres
-behind a wall's plane, inside its extent, sit in an opening: parallel ones are windows (or doors
-when they reach the floor), the others are the opening's reveals (wall).
+Floors, ceilings and slanted ceilings bound the room: a ray from the face away from the room
+(against its normal) meets no face that faces back towards it. A table top has the floor
+below it, a shelf bottom the ceiling above it; real floors and ceilings have nothing. Walls are
+told from furniture by the floor: just behind a closet front there is still floor (under the
+closet), just behind a wall there is none before the ray leaves the room under a ceiling or not
+at all. Both tests are invariant to room shape (L, U), steps and rotation and need no height
+thresholds, but they must see one room at a time (behind one room's wall lies the next room's
+floor), so callers group faces by room. Faces set back a few centimetres behind a wall's plane,
+inside its extent, sit in an opening: parallel ones are windows (or doors when they reach the
+floor), the others are the opening's reveals (wall).
 """
 
 from dataclasses import dataclass
@@ -16,7 +18,7 @@ import numpy as np
 
 from .classes import CEILING, DOOR, FLOOR, OBJECT, SLANTED_CEILING, UNLABELED, WALL, WINDOW
 from .mesh import face_normals_and_areas
-from .raycast import rays_hit_any
+from .raycast import first_hit_distance, rays_hit_any
 
 
 @dataclass(frozen=True)
@@ -42,7 +44,7 @@ def propose_labels(triangles: np.ndarray, settings: AutoLabelSettings = AutoLabe
     slanted = valid & (nz > -cos_h) & (nz < -sin_v)
     vertical = valid & (np.abs(nz) <= sin_v)
 
-    candidates = np.flatnonzero(up | down | slanted | vertical)
+    candidates = np.flatnonzero(up | down | slanted)
     bounding = np.zeros(len(triangles), dtype=bool)
     bounding[candidates] = _nothing_behind(triangles, normals, centroids, candidates, valid,
                                            np.cos(np.radians(settings.facing_deg)))
@@ -50,8 +52,10 @@ def propose_labels(triangles: np.ndarray, settings: AutoLabelSettings = AutoLabe
     labels[bounding & up] = FLOOR
     labels[bounding & down] = CEILING
     labels[bounding & slanted] = SLANTED_CEILING
+    walls = np.flatnonzero(vertical)
+    bounding[walls] = ~_floor_behind(triangles, normals, centroids, walls, labels)
     labels[bounding & vertical] = WALL
-    _resolve_walls(labels, triangles, normals, areas, centroids, bounding, vertical, settings)
+    _label_openings(labels, triangles, normals, areas, centroids, bounding, vertical, settings)
     return labels
 
 
@@ -73,32 +77,27 @@ def _nothing_behind(triangles, normals, centroids, candidates, valid, min_cos) -
     return ~hit
 
 
-def _resolve_walls(labels, triangles, normals, areas, centroids, bounding, vertical, settings) -> None:
-    """Sort out what the behind-test alone gets wrong near a wall's openings.
+def _floor_behind(triangles, normals, centroids, faces, labels, depth: float = 0.02) -> np.ndarray:
+    """For vertical faces: is there floor straight below a point `depth` behind the face, before
+    any ceiling? Furniture has its own floor underneath; walls have the outside behind them."""
+    origins = centroids[faces] - normals[faces] * depth
+    down = np.tile([0.0, 0.0, -1.0], (len(faces), 1))
+    floors = triangles[labels == FLOOR]
+    ceilings = triangles[np.isin(labels, [CEILING, SLANTED_CEILING])]
+    to_floor = first_hit_distance(origins, down, floors)
+    to_ceiling = first_hit_distance(origins, down, ceilings)
+    return np.isfinite(to_floor) & (to_floor < to_ceiling)
 
-    Wall planes are the clusters of bounding vertical faces. A face whose ray left the room
-    through one of them (crossing the plane inside its extent) looked out through a doorway or
-    window: it is furniture, not wall. Faces set back behind a wall plane inside its extent sit
-    in an opening: parallel ones are windows, or doors when they reach the floor; bounding
-    others are the opening's reveals (wall).
-    """
+
+def _label_openings(labels, triangles, normals, areas, centroids, bounding, vertical, settings) -> None:
+    """Faces set back behind a wall plane inside its extent sit in an opening: parallel ones are
+    windows, or doors when they reach the floor; the others are the opening's reveals (wall).
+    Wall planes are the clusters of bounding vertical faces."""
     planes = _wall_planes(triangles, normals, areas, centroids, bounding & vertical, settings.min_wall_area)
-    for plane in planes:
-        through = np.flatnonzero(bounding & vertical & ~plane.members)
-        origins, directions = centroids[through], -normals[through]
-        towards = directions @ plane.normal
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = (plane.offset - origins @ plane.normal) / towards
-            crossing = origins + t[:, None] * directions
-        passed = (towards < -1e-6) & (t > 0.02) & plane.contains(crossing)
-        labels[through[passed]] = OBJECT
-        bounding[through[passed]] = False
     floor_faces = labels == FLOOR
     floor_level = triangles[floor_faces][..., 2].min() if floor_faces.any() else triangles[..., 2].min()
     reaches_floor = triangles[..., 2].min(axis=1) <= floor_level + 0.05
     for plane in planes:
-        if not bounding[plane.members].any():
-            continue  # the cluster turned out to be furniture seen through an opening
         gap = plane.offset - centroids @ plane.normal
         inside = (gap > 0.005) & (gap < settings.opening_depth) & plane.contains(centroids)
         parallel = inside & (normals @ plane.normal > 0.9)

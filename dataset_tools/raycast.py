@@ -22,12 +22,19 @@ def rays_hit_any(origins: np.ndarray, directions: np.ndarray, triangles: np.ndar
     only where the two normals' dot product exceeds min_cos.
     Returns (r,) bool.
     """
+    return np.isfinite(first_hit_distance(origins, directions, triangles, min_distance, pair_filter))
+
+
+def first_hit_distance(origins: np.ndarray, directions: np.ndarray, triangles: np.ndarray,
+                       min_distance: float = 1e-6, pair_filter=None) -> np.ndarray:
+    """Distance along each ray to the nearest triangle hit (either side) beyond `min_distance`,
+    inf where it hits nothing. Arguments as for rays_hit_any."""
     origins = np.asarray(origins, float).reshape(-1, 3)
     directions = np.asarray(directions, float).reshape(-1, 3)
     triangles = np.asarray(triangles, float).reshape(-1, 3, 3)
-    hit = np.zeros(len(origins), dtype=bool)
+    nearest = np.full(len(origins), np.inf)
     if len(origins) == 0 or len(triangles) == 0:
-        return hit
+        return nearest
     keys = np.round(directions * _DIRECTION_BINS).astype(np.int64)
     _, group_of = np.unique(keys, axis=0, return_inverse=True)
     group_of = group_of.reshape(-1)
@@ -42,9 +49,9 @@ def rays_hit_any(origins: np.ndarray, directions: np.ndarray, triangles: np.ndar
                 ray_normals, triangle_normals, min_cos = pair_filter
                 wanted = np.einsum("ij,ij->i", ray_normals[r], triangle_normals[t]) > min_cos
                 r, t = r[wanted], t[wanted]
-            keep = _intersects(origins[r], directions[r], triangles[t], min_distance)
-            hit[r[keep]] = True
-    return hit
+            distance = _intersection_distance(origins[r], directions[r], triangles[t], min_distance)
+            np.minimum.at(nearest, r, distance)
+    return nearest
 
 
 def _candidate_pairs(origins, directions, triangles, reach):
@@ -86,8 +93,8 @@ def _candidate_pairs(origins, directions, triangles, reach):
     return ray_index, owner[slot]
 
 
-def _intersects(origins, directions, triangles, min_distance) -> np.ndarray:
-    """Moller-Trumbore for matched (n,) rays and (n, 3, 3) triangles."""
+def _intersection_distance(origins, directions, triangles, min_distance) -> np.ndarray:
+    """Moller-Trumbore for matched (n,) rays and (n, 3, 3) triangles: distance, inf on a miss."""
     v0 = triangles[:, 0]
     e1 = triangles[:, 1] - v0
     e2 = triangles[:, 2] - v0
@@ -100,4 +107,5 @@ def _intersects(origins, directions, triangles, min_distance) -> np.ndarray:
     q = np.cross(s, e1)
     v = np.einsum("ij,ij->i", directions, q) * inv_det
     t = np.einsum("ij,ij->i", q, e2) * inv_det
-    return ~parallel & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > min_distance)
+    hit = ~parallel & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > min_distance)
+    return np.where(hit, t, np.inf)

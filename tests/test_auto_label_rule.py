@@ -49,3 +49,18 @@ def test_merge_fills_only_unlabeled_unless_overwrite():
     proposed = np.array([1, 1, 2, 2])
     assert auto_label.merge_proposal(current, proposed).tolist() == [1, 6, 2, 8]
     assert auto_label.merge_proposal(current, proposed, overwrite=True).tolist() == [1, 1, 2, 2]
+
+
+def test_generated_rooms_of_every_shape_at_least_90_percent():
+    """L and U rooms (whose walls look across their own notch), attics with dormers, floor steps."""
+    from dataset_tools.house_generator import generate_house, house_seed
+
+    seen = set()
+    for index in range(12):
+        for room in generate_house(house_seed(0, index)).rooms:
+            mesh = room.mesh
+            assert permanent_area_accuracy(mesh, auto_label.propose_labels(mesh.triangles)) >= 0.9, room.room_id
+            seen.add(room.features["shape"])
+            seen |= {name for name in ("slanted_ceiling", "floor_step") if room.features[name]}
+            seen |= {"dormer"} if room.features["dormers"] else set()
+    assert seen == {"rectangle", "L", "U", "slanted_ceiling", "floor_step", "dormer"}

@@ -2,14 +2,16 @@
 
 import numpy as np
 
-from dataset_tools.raycast import _intersects, rays_hit_any
+from dataset_tools.raycast import _intersection_distance, first_hit_distance, rays_hit_any
 
 
 def brute_force(origins, directions, triangles):
     r, t = np.meshgrid(np.arange(len(origins)), np.arange(len(triangles)), indexing="ij")
     r, t = r.ravel(), t.ravel()
-    return np.bincount(r[_intersects(origins[r], directions[r], triangles[t], 1e-6)],
-                       minlength=len(origins)) > 0
+    distance = _intersection_distance(origins[r], directions[r], triangles[t], 1e-6)
+    nearest = np.full(len(origins), np.inf)
+    np.minimum.at(nearest, r, distance)
+    return nearest
 
 
 def test_matches_brute_force_on_random_scenes():
@@ -23,8 +25,9 @@ def test_matches_brute_force_on_random_scenes():
         directions[:100] = rng.normal(size=(100, 3))  # and arbitrary directions
         directions /= np.linalg.norm(directions, axis=1, keepdims=True)
         expected = brute_force(origins, directions, triangles)
-        assert expected.any() and not expected.all()
-        assert np.array_equal(rays_hit_any(origins, directions, triangles), expected)
+        assert np.isfinite(expected).any() and not np.isfinite(expected).all()
+        assert np.array_equal(first_hit_distance(origins, directions, triangles), expected)
+        assert np.array_equal(rays_hit_any(origins, directions, triangles), np.isfinite(expected))
 
 
 def test_pair_filter_ignores_triangles_facing_away():
