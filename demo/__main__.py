@@ -1,7 +1,8 @@
-"""`make demo`: build a room in headless Blender, auto-label it, save and render it.
+"""`make demo`: generate a labeled house in headless Blender, with its scanner trajectories,
+check auto-label against its true labels, save it and render each storey.
 
-Outputs in demo/out/: room.blend (the labeled room), room.png (class colours) and a table of
-the auto-label's accuracy against the room's true labels.
+Outputs in demo/out/: house.blend (the house, trajectories embedded as cameras) and
+house_storey_<k>.png (class colours, trajectories in magenta).
 """
 
 import shutil
@@ -10,14 +11,17 @@ from pathlib import Path
 
 import numpy as np
 
+from dataset_tools.auto_label import propose_labels
 from dataset_tools.classes import BY_ID, PERMANENT_IDS
-from dataset_tools.sample_room import sample_room
+from dataset_tools.house_generator import generate_house
+from dataset_tools.mesh import face_normals_and_areas
 from tools import blender_session
 
-from .render import render_class_colors
+from .render import render_class_colors, trajectory_tubes
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "demo" / "out"
+SEED = 6  # an L-shaped room, an attic with slanted ceilings and dormers, open and closed doors
 
 
 def main() -> int:
@@ -28,41 +32,44 @@ def main() -> int:
     bpy = blender_session.start(user_dir, ROOT / "dist")
     bpy.ops.wm.read_homefile(use_empty=True)
 
-    seed = 0
-    print("Building the sample room (unlabeled) and auto-labeling it...")
-    bpy.ops.pstruct.add_sample_room(seed=seed)
-    for obj in bpy.context.scene.objects:
-        obj.select_set(True)
-    bpy.ops.pstruct.auto_label()
+    print(f"Generating house {SEED} in Blender (pstruct.generate_house)...")
+    bpy.ops.pstruct.generate_house(seed=SEED)
+    print_auto_label_check(generate_house(SEED))
     bpy.context.scene.pstruct.show_colors = True
-
-    print_accuracy(bpy, {part.name: part.mesh.labels for part in sample_room(seed)})
-    blend = OUT / "room.blend"
+    blend = OUT / "house.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(blend))
-    png = render_class_colors(bpy, OUT / "room.png")
-    bpy.ops.wm.save_as_mainfile(filepath=str(blend))  # without the render camera
+
+    house = bpy.data.collections[f"House {SEED}"]
+    written = []
+    for storey in sorted(house.children, key=lambda c: c.name):
+        cameras = [o for o in storey.all_objects if o.type == 'CAMERA']
+        tubes = trajectory_tubes(bpy, cameras)
+        meshes = [o for o in storey.all_objects if o.type == 'MESH']
+        index = storey.name.rsplit(" ", 1)[-1]
+        written.append(render_class_colors(bpy, OUT / f"house_storey_{index}.png", meshes))
+        for tube in tubes:
+            bpy.data.meshes.remove(tube.data)
     shutil.rmtree(user_dir, ignore_errors=True)
-    print(f"Wrote {blend.relative_to(ROOT)} and {png.relative_to(ROOT)}")
+    print("Wrote " + ", ".join(str(p.relative_to(ROOT)) for p in [blend, *written]))
     return 0
 
 
-def print_accuracy(bpy, truth) -> None:
-    """Per-class area (m^2) labeled by auto-label vs the room's true labels."""
-    true_area = np.zeros(9)
-    correct_area = np.zeros(9)
-    for obj in bpy.context.scene.objects:
-        values = np.zeros(len(obj.data.polygons), dtype=np.int32)
-        obj.data.attributes["semantic_class"].data.foreach_get("value", values)
-        areas = np.array([p.area for p in obj.data.polygons])
-        expected = truth[obj.name]
-        true_area += np.bincount(expected, weights=areas, minlength=9)
-        correct_area += np.bincount(expected, weights=areas * (values == expected), minlength=9)
-    print(f"{'class':<16}{'true m2':>9}{'correct':>9}")
+def print_auto_label_check(house) -> None:
+    """How much of each class's area the geometric auto-label gets right on this house."""
+    true_area, correct_area = np.zeros(9), np.zeros(9)
+    for room in house.rooms:
+        mesh = room.mesh
+        proposed = propose_labels(mesh.triangles)
+        _, areas = face_normals_and_areas(mesh.triangles)
+        true_area += np.bincount(mesh.labels, weights=areas, minlength=9)
+        correct_area += np.bincount(mesh.labels, weights=areas * (proposed == mesh.labels), minlength=9)
+    print(f"Auto-label against the true labels ({len(house.rooms)} rooms):")
+    print(f"  {'class':<16}{'true m2':>9}{'correct':>9}")
     for class_id in range(1, 9):
         if true_area[class_id]:
-            print(f"{BY_ID[class_id].name:<16}{true_area[class_id]:9.2f}{correct_area[class_id] / true_area[class_id]:9.1%}")
+            print(f"  {BY_ID[class_id].name:<16}{true_area[class_id]:9.1f}{correct_area[class_id] / true_area[class_id]:9.1%}")
     permanent = list(PERMANENT_IDS)
-    print(f"permanent structure labeled correctly: {correct_area[permanent].sum() / true_area[permanent].sum():.1%} of its area")
+    print(f"  permanent structure: {correct_area[permanent].sum() / true_area[permanent].sum():.1%} of its area labeled correctly")
 
 
 if __name__ == "__main__":
