@@ -21,6 +21,8 @@ def describe(path: Path) -> str:
         return _describe_house(path.parent)
     if path.suffix.lower() == ".ply":
         return _describe_mesh(path)
+    if path.suffix.lower() == ".png":
+        return _describe_picture(path)
     if path.is_dir() or path.suffix.lower() in (".txt", ".json"):
         return _describe_trajectory(path)
     raise HouseFileError(f"{path}: don't know this kind of file (expected a house folder, house.json, a .ply mesh or a trajectory)")
@@ -44,6 +46,14 @@ def _describe_mesh(path: Path) -> str:
     return "\n".join([f"{path}: labeled mesh, {len(mesh.faces)} triangles",
                       f"  bounds {np.round(low, 3).tolist()} to {np.round(high, 3).tolist()} m",
                       *_class_table(mesh.labels, areas)])
+
+
+def _describe_picture(path: Path) -> str:
+    header = path.read_bytes()[:24]
+    if header[:8] != b"\x89PNG\r\n\x1a\n":
+        raise HouseFileError(f"{path}: not a PNG file")
+    width, height = int.from_bytes(header[16:20], "big"), int.from_bytes(header[20:24], "big")
+    return f"{path}: PNG picture, {width} x {height} pixels (open it in any image viewer)"
 
 
 def _describe_trajectory(path: Path) -> str:

@@ -152,11 +152,12 @@ def test_generate_is_deterministic_on_disk_and_never_overwrites(tmp_path):
 
 
 def test_inspect_summarises_every_file_it_writes(tmp_path):
-    assert run_cli("generate", "--houses", 1, "--seed", 2, "--out", tmp_path, "--no-pictures").returncode == 0
+    assert run_cli("generate", "--houses", 1, "--seed", 2, "--out", tmp_path).returncode == 0
     house = tmp_path / "house_0000"
     room = read_house_json(house)["rooms"][0]
     for target, expected in [(house, "house seed"), (house / "house.json", "house seed"), (house / room["mesh"], "labeled mesh"),
-                             (house / room["trajectories"][0]["path"], "300 poses"), (tmp_path, "1 houses")]:
+                             (house / room["trajectories"][0]["path"], "300 poses"), (tmp_path, "1 houses"),
+                             (house / "storey_0.png", "800 x 800 pixels")]:
         result = run_cli("inspect", target)
         assert result.returncode == 0 and expected in result.stdout, (target, result.stdout, result.stderr)
     result = run_cli("inspect", tmp_path / "nothing.ply")
