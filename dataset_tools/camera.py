@@ -29,6 +29,14 @@ class Intrinsics:
     def horizontal_fov_deg(self) -> float:
         return float(np.degrees(2 * np.arctan(self.width / (2 * self.fx))))
 
+    def subsampled(self, stride: int) -> "Intrinsics":
+        """The same camera seen through every `stride`-th pixel in each direction: pixel (i, j)
+        of the result is pixel (stride * i, stride * j) of this one, ray for ray."""
+        if stride == 1:
+            return self
+        return Intrinsics(-(-self.width // stride), -(-self.height // stride), self.fx / stride, self.fy / stride,
+                          self.cx / stride, self.cy / stride)
+
     def to_dict(self) -> dict:
         return {"width": self.width, "height": self.height, "fx": self.fx, "fy": self.fy, "cx": self.cx, "cy": self.cy}
 

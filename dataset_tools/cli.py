@@ -46,6 +46,58 @@ def cmd_generate(args) -> int:
     return 0
 
 
+def _export_settings(args):
+    from .dataset_export import ExportSettings
+    from .scanner import ScannerModel
+
+    return ExportSettings(voxel_sizes=tuple(args.voxel_sizes), d_max=args.d_max, max_range=args.max_range,
+                          scanner=ScannerModel.realistic() if args.scanner_model else ScannerModel(),
+                          memory_budget=args.memory_budget * 2**20, pixel_stride=args.pixel_stride)
+
+
+def _run_export(source, out, args) -> int:
+    from .export_run import export
+
+    bar = tqdm(desc="records", unit="record")
+    records, warnings = export(source, out, _export_settings(args), jobs=args.jobs, force=args.force,
+                               progress=lambda entry: bar.update(1))
+    bar.close()
+    for warning in warnings:
+        print(f"warning: {warning}", file=sys.stderr)
+    print(f"wrote {len(records)} records to {out} (dataset.json: classes, levels, splits by house)")
+    return 0
+
+
+def cmd_export(args) -> int:
+    return _run_export(args.source, Path(args.out), args)
+
+
+def cmd_build(args) -> int:
+    out = Path(args.out)
+    houses = out / "houses"
+    if (out / "dataset.json").exists() and not args.force:
+        print(f"error: {out} already holds a dataset; choose another --out or pass --force", file=sys.stderr)
+        return 2
+    if not (houses.exists() and len(list(houses.glob("*/house.json"))) == args.houses):
+        generate = argparse.Namespace(out=str(houses), force=True, houses=args.houses, seed=args.seed, trajectories=args.trajectories,
+                                      poses=args.poses, coverage=args.coverage, jobs=args.jobs, no_pictures=args.no_pictures)
+        cmd_generate(generate)
+    return _run_export(houses, out, args)
+
+
+def _add_export_options(parser) -> None:
+    parser.add_argument("--voxel-sizes", type=float, nargs="+", default=[0.2, 0.1, 0.05],
+                        help="metres per level, coarse to fine, each half the previous (default 0.2 0.1 0.05)")
+    parser.add_argument("--d-max", type=int, default=3, help="truncation of FTDF and TDF in voxels (default 3)")
+    parser.add_argument("--max-range", type=float, default=8.0, help="scanner range in metres (default 8)")
+    parser.add_argument("--pixel-stride", type=int, default=2, help="trace every n-th pixel each way (default 2; 1 = all)")
+    parser.add_argument("--scanner-model", action="store_true",
+                        help="add depth noise, dropout at grazing angles and on glass, and pose drift")
+    parser.add_argument("--memory-budget", type=float, default=2048, help="MB of grids allowed per record (default 2048)")
+    parser.add_argument("--jobs", type=int, default=1, help="processes (default 1; each record also uses 2 threads)")
+    parser.add_argument("--force", action="store_true", help="replace an existing dataset in --out")
+
+
 def cmd_stats(args) -> int:
     from .stats import feature_stats, format_stats
 
@@ -59,7 +111,7 @@ def cmd_stats(args) -> int:
 def cmd_inspect(args) -> int:
     from .inspect import describe
 
-    print(describe(Path(args.path)))
+    print(describe(Path(args.path), slices=Path(args.slices) if args.slices else None))
     return 0
 
 
@@ -81,8 +133,24 @@ def build_parser() -> argparse.ArgumentParser:
     stats.add_argument("folder", help="folder written by generate")
     stats.add_argument("--json", help="also write the figures to this JSON file")
     stats.set_defaults(run=cmd_stats)
+    export = sub.add_parser("export", help="write training records (scan inputs, labeled targets) from houses or a Blender bundle")
+    export.add_argument("source", help="folder of generated houses, one house folder, or a scene bundle (.npz) from Blender")
+    export.add_argument("--out", required=True, help="dataset folder (an interrupted export here is resumed)")
+    _add_export_options(export)
+    export.set_defaults(run=cmd_export)
+    build = sub.add_parser("build", help="generate houses and export them in one go")
+    build.add_argument("--houses", type=int, required=True)
+    build.add_argument("--seed", type=int, default=0)
+    build.add_argument("--out", required=True, help="dataset folder; the houses go to OUT/houses")
+    build.add_argument("--trajectories", type=int, default=1)
+    build.add_argument("--poses", type=int, default=300)
+    build.add_argument("--coverage", type=float, default=1.0)
+    build.add_argument("--no-pictures", action="store_true")
+    _add_export_options(build)
+    build.set_defaults(run=cmd_build)
     inspect = sub.add_parser("inspect", help="summarise any file or folder the toolkit writes")
     inspect.add_argument("path")
+    inspect.add_argument("--slices", help="for a record: write PNG slices of its grids into this folder")
     inspect.set_defaults(run=cmd_inspect)
     return parser
 
@@ -92,12 +160,13 @@ def main(argv=None) -> int:
     if getattr(args, "houses", 1) < 1 or getattr(args, "poses", 1) < 1 or not 0 < getattr(args, "coverage", 1) <= 1:
         print("error: --houses and --poses must be at least 1 and --coverage in (0, 1]", file=sys.stderr)
         return 2
+    from .dataset_export import ExportError
     from .house_files import HouseFileError
     from .ply import PlyError
     from .trajectory_io import TrajectoryError
 
     try:
         return args.run(args)
-    except (FileNotFoundError, HouseFileError, PlyError, TrajectoryError) as error:
+    except (FileNotFoundError, HouseFileError, PlyError, TrajectoryError, ExportError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

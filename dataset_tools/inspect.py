@@ -1,6 +1,6 @@
 """Human-readable summaries of every file and folder the toolkit writes (`inspect`)."""
 
-
+import json
 from pathlib import Path
 
 import numpy as np
@@ -10,7 +10,11 @@ from .house_files import HouseFileError
 from .mesh import face_normals_and_areas
 
 
-def describe(path: Path) -> str:
+def describe(path: Path, slices: Path | None = None) -> str:
+    if path.is_dir() and (path / "record.json").exists():
+        return _describe_record(path, slices)
+    if path.is_dir() and (path / "dataset.json").exists():
+        return _describe_dataset(path)
     if path.is_dir() and (path / "house.json").exists():
         return _describe_house(path)
     if path.is_dir() and list(path.glob("*/house.json")):
@@ -46,6 +50,47 @@ def _describe_mesh(path: Path) -> str:
     return "\n".join([f"{path}: labeled mesh, {len(mesh.faces)} triangles",
                       f"  bounds {np.round(low, 3).tolist()} to {np.round(high, 3).tolist()} m",
                       *_class_table(mesh.labels, areas)])
+
+
+def _describe_record(folder: Path, slices: Path | None) -> str:
+    from .dataset_export import read_record
+
+    metadata, arrays = read_record(folder)
+    lines = [f"{folder}: record {metadata['id']} (house {metadata['house_id']}, room {metadata['room_id']}, trajectory "
+             f"{metadata['trajectory']}), {metadata['poses']} poses, {metadata['scan_points']} scan points, toolkit {metadata['toolkit_version']}"]
+    for level, spec in enumerate(metadata["levels"]):
+        shape = spec["shape"]
+        classes = arrays[f"target_class_{level}"]
+        known = arrays[f"tsdf_{level}"] > -metadata["d_max"]
+        lines.append(f"  level {level}: {spec['voxel_size'] * 100:g} cm, {shape[0]} x {shape[1]} x {shape[2]} voxels at "
+                     f"{[round(v, 3) for v in spec['origin']]}; scan occupies {metadata['occupied_input_voxels'][level]}, "
+                     f"target {metadata['occupied_target_voxels'][level]} ({np.count_nonzero(classes) / max(1, metadata['occupied_input_voxels'][level]):.1f}x), "
+                     f"TSDF observed {known.mean():.0%}")
+    lines += _class_table_voxels(arrays[f"target_class_{len(metadata['levels']) - 1}"])
+    if slices is not None:
+        from .record_pictures import write_slices
+
+        written = write_slices(folder, slices)
+        lines.append(f"  wrote {len(written)} PNG slices to {slices}")
+    return "\n".join(lines)
+
+
+def _class_table_voxels(classes) -> list[str]:
+    counts = np.bincount(classes.ravel(), minlength=9)
+    return ["  finest-level target voxels: " + ", ".join(f"{BY_ID[c].name} {counts[c]}" for c in range(1, len(counts)) if counts[c])]
+
+
+def _describe_dataset(folder: Path) -> str:
+    data = json.loads((folder / "dataset.json").read_text())
+    splits = {}
+    for record in data["records"]:
+        splits[record["split"]] = splits.get(record["split"], 0) + 1
+    houses = {}
+    for house, split in data["splits"].items():
+        houses[split] = houses.get(split, 0) + 1
+    return "\n".join([f"{folder}: dataset, {len(data['records'])} records from {len(data['splits'])} houses, levels "
+                      f"{[level['voxel_size'] for level in data['levels']]} m, d_max {data['d_max']}",
+                      "  " + ", ".join(f"{split}: {splits.get(split, 0)} records ({houses.get(split, 0)} houses)" for split in ("train", "val", "test"))])
 
 
 def _describe_picture(path: Path) -> str:

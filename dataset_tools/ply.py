@@ -68,3 +68,63 @@ def read_labeled_mesh(path) -> LabeledMesh:
     faces = np.frombuffer(body, _FACE, counts["face"], offset=counts["vertex"] * _VERTEX.itemsize)
     positions = np.stack([vertices["x"], vertices["y"], vertices["z"]], axis=1).astype(np.float64)
     return LabeledMesh(positions, faces["corners"].astype(np.int64), faces["semantic_class"])
+
+
+_POINT = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("semantic_class", "u1")])
+
+
+def write_point_cloud(path, points: np.ndarray, classes: np.ndarray) -> None:
+    """A point cloud with each point's class (`semantic_class`, uchar), atomically. Blender's PLY
+    importer opens it as vertices with a `semantic_class` attribute."""
+    cloud = np.zeros(len(points), dtype=_POINT)
+    cloud["x"], cloud["y"], cloud["z"] = np.asarray(points, np.float32).T
+    cloud["semantic_class"] = classes
+    header = "\n".join(["ply", "format binary_little_endian 1.0", "comment permanent-structures scan points",
+                        f"element vertex {len(cloud)}", "property float x", "property float y", "property float z",
+                        "property uchar semantic_class", "end_header", ""]).encode("ascii")
+    with atomic_path(path) as temporary:
+        with open(temporary, "wb") as handle:
+            handle.write(header)
+            handle.write(cloud.tobytes())
+
+
+def read_point_cloud(path) -> tuple[np.ndarray, np.ndarray]:
+    """(points (n, 3) float64, classes (n,) uint8, zeros if absent) of a binary or ASCII PLY
+    point cloud with x, y, z vertex properties."""
+    path = Path(path)
+    data = path.read_bytes()
+    end = data.find(b"end_header")
+    if not data.startswith(b"ply") or end < 0:
+        raise PlyError(f"{path}: not a PLY file")
+    header = data[:end].decode("ascii", errors="replace").splitlines()
+    body_start = data.index(b"\n", end) + 1
+    count, properties, in_vertex, fmt = 0, [], False, None
+    types = {"float": "<f4", "float32": "<f4", "double": "<f8", "float64": "<f8", "uchar": "u1", "uint8": "u1",
+             "char": "i1", "int8": "i1", "ushort": "<u2", "uint16": "<u2", "short": "<i2", "int16": "<i2",
+             "int": "<i4", "int32": "<i4", "uint": "<u4", "uint32": "<u4"}
+    for line in header:
+        words = line.split()
+        if words[:1] == ["format"]:
+            fmt = words[1]
+        elif words[:1] == ["element"]:
+            in_vertex = words[1] == "vertex"
+            if in_vertex:
+                count = int(words[2])
+        elif words[:1] == ["property"] and in_vertex:
+            if words[1] == "list":
+                raise PlyError(f"{path}: list properties on vertices are not supported")
+            properties.append((words[2], types.get(words[1])))
+    names = [name for name, _ in properties]
+    if not {"x", "y", "z"} <= set(names) or any(t is None for _, t in properties):
+        raise PlyError(f"{path}: needs float x, y, z vertex properties (found {', '.join(names) or 'none'})")
+    if fmt == "binary_little_endian":
+        vertices = np.frombuffer(data, np.dtype(properties), count, offset=body_start)
+        columns = {name: vertices[name] for name in names}
+    elif fmt == "ascii":
+        rows = np.loadtxt(data[body_start:].decode().splitlines()[:count], ndmin=2)
+        columns = {name: rows[:, k] for k, name in enumerate(names)}
+    else:
+        raise PlyError(f"{path}: PLY format {fmt} is not supported (binary_little_endian or ascii)")
+    points = np.stack([columns["x"], columns["y"], columns["z"]], axis=1).astype(np.float64)
+    classes = columns.get("semantic_class", np.zeros(count)).astype(np.uint8)
+    return points, classes

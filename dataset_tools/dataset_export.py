@@ -1,0 +1,219 @@
+"""The training dataset: one record per room and trajectory, built as the paper's section 3.4.
+
+For every pose a depth image is ray-cast against the whole house (a scanner sees through
+doorways); the points that fall inside the room's grid are the partial scan, encoded at every
+level as FTDF + surface channel (and projective TSDF for the baseline). The room's complete
+labeled mesh, sampled densely, gives the targets: priority-vote classes and TDF.
+
+Sources are scenes (`SceneSource`): a folder of generated houses, or a scene bundle the
+Blender add-on writes. Both go through `export_dataset`, so both front doors produce the same
+records for the same scene.
+"""
+
+import json
+import os
+import shutil
+import zlib
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .camera import Trajectory
+from .classes import CLASSES
+from .files import write_json
+from .grids import (ftdf, level_specs, occupancy, priority_vote, projective_tsdf, sample_surface,
+                    surface_channel, target_tdf)
+from .mesh import LabeledMesh, face_normals_and_areas
+from .scanner import Scanner, ScannerModel
+
+DATASET_FORMAT = "permanent-structures/dataset"
+RECORD_FORMAT = "permanent-structures/record"
+
+
+class ExportError(ValueError):
+    """Input that can't become a record; the message names the room and says why."""
+
+
+@dataclass
+class RoomSource:
+    room_id: str
+    mesh: LabeledMesh  # the room's own complete labeled model
+    trajectories: list[Trajectory]
+
+
+@dataclass
+class SceneSource:
+    house_id: str
+    triangles: np.ndarray  # (t, 3, 3) the whole house, what the scanner sees
+    labels: np.ndarray
+    rooms: list[RoomSource]
+    provenance: dict = field(default_factory=dict)  # generator seed, or source .blend
+
+
+@dataclass(frozen=True)
+class ExportSettings:
+    voxel_sizes: tuple = (0.2, 0.1, 0.05)  # metres, coarse to fine (paper: 19, 9, 5 cm)
+    d_max: int = 3  # truncation of FTDF and TDF, voxels (paper Eq. 1)
+    max_range: float = 8.0  # m, beyond it the scanner sees nothing
+    scanner: ScannerModel = ScannerModel()
+    memory_budget: float = 2 * 2**30  # bytes of grids per record
+    sample_spacing: float = 1 / 3  # target points every voxel_size * this, on the finest level
+    tsdf_frames: int = 20  # poses fused into the projective TSDF (evenly spread)
+    pixel_stride: int = 2  # trace every 2nd pixel each way: 1.3 cm apart at 4 m, far finer than 5 cm voxels
+    point_spacing: float = 0.01  # m: the scan PLY keeps a quarter of the traced points, one per such cube
+    threads: int = 2
+
+    def to_dict(self) -> dict:
+        data = asdict(self)
+        data["voxel_sizes"] = list(self.voxel_sizes)
+        return data
+
+
+def record_id(house_id: str, room_id: str, trajectory: int) -> str:
+    return f"{house_id}__{room_id}__t{trajectory}"
+
+
+def _stable_seed(text: str) -> int:
+    return zlib.crc32(text.encode())
+
+
+def clean_mesh(mesh: LabeledMesh, what: str):
+    """The mesh's triangles without degenerate ones, and a warning naming how many were dropped."""
+    triangles = mesh.triangles
+    _, areas = face_normals_and_areas(triangles)
+    keep = areas > 1e-10
+    warning = f"{what}: {int((~keep).sum())} degenerate triangles ignored" if (~keep).any() else None
+    return triangles[keep], mesh.labels[keep], warning
+
+
+def build_record(scanner: Scanner, scene: SceneSource, room: RoomSource, index: int, settings: ExportSettings):
+    """Arrays and metadata of one record (nothing written)."""
+    rid = record_id(scene.house_id, room.room_id, index)
+    triangles, labels, warning = clean_mesh(room.mesh, f"room {room.room_id}")
+    if not (labels > 0).any():
+        raise ExportError(f"room {room.room_id} of {scene.house_id} has no labeled faces; label it (auto-label) first")
+    low, high = triangles.reshape(-1, 3).min(axis=0), triangles.reshape(-1, 3).max(axis=0)
+    pad = settings.voxel_sizes[-1]
+    specs = level_specs(low - pad, high + pad, settings.voxel_sizes, settings.memory_budget)
+    finest = specs[-1]
+    trajectory = room.trajectories[index]
+    occupied = np.zeros(finest.shape, dtype=bool)
+    camera = trajectory.intrinsics.subsampled(settings.pixel_stride)
+    width = camera.width
+    tsdf_frames = set(np.linspace(0, len(trajectory) - 1, min(settings.tsdf_frames, len(trajectory))).round().astype(int).tolist())
+    origin, inverse_size, shape = np.asarray(finest.origin, np.float32), np.float32(1 / finest.voxel_size), np.array(finest.shape)
+
+    def per_frame(frame, pose, depth, points, pixels):
+        """Mark the room's occupied voxels; keep every 2nd traced pixel's point each way, with
+        the class of the face it hit, for the scan PLY."""
+        ijk = np.floor((points - origin) * inverse_size).astype(np.int32)
+        inside = (ijk >= 0).all(axis=1) & (ijk < shape).all(axis=1)
+        occupied[ijk[inside, 0], ijk[inside, 1], ijk[inside, 2]] = True  # concurrent writes all write True
+        sample = inside & ((pixels // width) % 2 == 0) & ((pixels % width) % 2 == 0)
+        classes = scanner.hit_classes(pose, camera, pixels[sample])
+        return len(points), points[sample], classes, (pose, depth) if frame in tsdf_frames else None
+
+    results = scanner.scan(trajectory, per_frame, settings.scanner, seed=_stable_seed(rid), threads=settings.threads,
+                           pixel_stride=settings.pixel_stride)
+    if not any(hits for hits, _, _, _ in results):
+        raise ExportError(f"trajectory {index} of room {room.room_id} hits nothing within {settings.max_range:g} m; "
+                          "are the poses inside the house?")
+    if not occupied.any():
+        raise ExportError(f"trajectory {index} of room {room.room_id} sees nothing of the room (all its poses miss "
+                          "the room's grid); is it assigned to the right room?")
+    fused = [frame for _, _, _, frame in results if frame is not None]
+    scan_points, scan_classes = _one_per_cube(np.concatenate([r[1] for r in results]), np.concatenate([r[2] for r in results]),
+                                              settings.point_spacing, low - pad)
+    del results
+    target_points, target_labels = sample_surface(triangles, labels, finest.voxel_size * settings.sample_spacing, _stable_seed(rid))
+    arrays = {}
+    scan_occupied = occupied
+    for level in reversed(range(len(specs))):
+        spec = specs[level]
+        if level < len(specs) - 1:  # a coarse voxel is occupied when any of its 8 fine voxels is
+            nx, ny, nz = spec.shape
+            scan_occupied = scan_occupied.reshape(nx, 2, ny, 2, nz, 2).any(axis=(1, 3, 5))
+        field_ = ftdf(scan_occupied, settings.d_max)
+        target_classes = priority_vote(target_points, target_labels, spec)
+        arrays[f"ftdf_{level}"] = field_
+        arrays[f"surface_{level}"] = surface_channel(field_, settings.d_max)
+        arrays[f"tsdf_{level}"] = projective_tsdf(spec, fused, camera, settings.d_max)
+        arrays[f"target_class_{level}"] = target_classes
+        arrays[f"target_tdf_{level}"] = target_tdf(target_classes > 0, settings.d_max)
+    metadata = {
+        "format": RECORD_FORMAT, "id": rid, "house_id": scene.house_id, "room_id": room.room_id, "trajectory": index,
+        "provenance": scene.provenance, "toolkit_version": __version__,
+        "levels": [spec.to_dict() for spec in specs], "d_max": settings.d_max, "poses": len(trajectory),
+        "intrinsics": trajectory.intrinsics.to_dict(), "scanner": asdict(settings.scanner),
+        "scan_points": int(len(scan_points)),
+        "occupied_input_voxels": [int((arrays[f"ftdf_{l}"] == settings.d_max).sum()) for l in range(len(specs))],
+        "occupied_target_voxels": [int((arrays[f"target_class_{l}"] > 0).sum()) for l in range(len(specs))],
+        "warnings": [w for w in [warning] if w],
+    }
+    return arrays, metadata, (scan_points, scan_classes)
+
+
+def _one_per_cube(points, classes, spacing, low):
+    """One point (the first) per cube of side `spacing`, in a stable order."""
+    keys = ((points - np.asarray(low, np.float32)) * np.float32(1 / spacing)).astype(np.int64)
+    span = keys.max(axis=0) + 1
+    linear = (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
+    _, first = np.unique(linear, return_index=True)
+    first.sort()
+    return points[first], classes[first]
+
+
+def write_record(folder: Path, arrays, metadata, scan) -> Path:
+    """Write one record under `folder`/<id>, complete or not at all (built in a .partial
+    folder, renamed when everything is on disk)."""
+    from .ply import write_point_cloud
+
+    final = folder / metadata["id"]
+    partial = folder / f".{metadata['id']}.partial"
+    shutil.rmtree(partial, ignore_errors=True)
+    partial.mkdir(parents=True)
+    np.savez_compressed(partial / "grids.npz", **arrays)
+    write_point_cloud(partial / "scan.ply", *scan)
+    write_json(partial / "record.json", metadata)
+    os.replace(partial, final)
+    return final
+
+
+def split_houses(house_ids, seed: int = 0) -> dict:
+    """train / val / test by house, never by room: 10% test and 10% val (at least one house each
+    from three houses on), the rest train; stable for the same set of houses."""
+    houses = sorted(set(house_ids))
+    order = np.random.default_rng(seed).permutation(len(houses))
+    count = len(houses)
+    n_test = max(1, round(0.1 * count)) if count >= 3 else 0
+    n_val = max(1, round(0.1 * count)) if count >= 3 else 0
+    split = {}
+    for rank, index in enumerate(order):
+        split[houses[index]] = "test" if rank < n_test else "val" if rank < n_test + n_val else "train"
+    return split
+
+
+def write_dataset_json(out: Path, records: list[dict], settings: ExportSettings) -> None:
+    split = split_houses([r["house_id"] for r in records])
+    write_json(out / "dataset.json", {
+        "format": DATASET_FORMAT, "toolkit_version": __version__,
+        "classes": [{"id": c.id, "name": c.name, "color": list(c.color), "priority": c.priority, "permanent": c.permanent}
+                    for c in CLASSES],
+        "levels": [{"voxel_size": v} for v in settings.voxel_sizes], "d_max": settings.d_max,
+        "settings": settings.to_dict(),
+        "splits": split,
+        "records": [{**r, "split": split[r["house_id"]]} for r in sorted(records, key=lambda r: r["id"])],
+    })
+
+
+def read_record(folder) -> tuple[dict, dict]:
+    """(metadata, arrays) of a record folder."""
+    folder = Path(folder)
+    metadata = json.loads((folder / "record.json").read_text())
+    with np.load(folder / "grids.npz", allow_pickle=False) as data:
+        arrays = {key: data[key] for key in data.files}
+    return metadata, arrays
+
+

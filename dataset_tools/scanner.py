@@ -1,0 +1,133 @@
+"""Synthetic depth scans: ray-cast depth images from a trajectory against a labeled mesh.
+
+Rays are traced with Intel Embree (through `embreex`, the binding trimesh uses), two threads
+at a time (Embree releases the GIL), one depth image per pose: a pinhole camera with the
+trajectory's intrinsics, rays through pixel centres, hits beyond `max_range` dropped. An
+optional scanner model adds what real scanners do (paper section 5): depth noise growing with
+distance, dropout at grazing angles and on glass, and slow pose drift.
+"""
+
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from .camera import Intrinsics, Trajectory
+from .classes import WINDOW
+
+
+@dataclass(frozen=True)
+class ScannerModel:
+    """Imperfections of a consumer depth camera; all off (zero) by default."""
+
+    noise_base: float = 0.0  # m: depth noise sigma = noise_base + noise_quadratic * depth^2
+    noise_quadratic: float = 0.0  # 1/m (a Kinect-like sensor: 0.0012 and 0.0019)
+    grazing_dropout: float = 0.0  # probability of losing a pixel seen at more than 75 degrees
+    window_dropout: float = 0.0  # probability of losing a pixel that hits glass
+    drift_per_second: float = 0.0  # m/s random-walk drift of the camera position
+
+    @classmethod
+    def realistic(cls) -> "ScannerModel":
+        return cls(0.0012, 0.0019, 0.7, 0.9, 0.002)
+
+    @property
+    def enabled(self) -> bool:
+        return any((self.noise_base, self.noise_quadratic, self.grazing_dropout, self.window_dropout, self.drift_per_second))
+
+
+class Scanner:
+    """Depth images of one scene. triangles : (t, 3, 3), labels : (t,) class ids."""
+
+    def __init__(self, triangles: np.ndarray, labels: np.ndarray, max_range: float = 8.0):
+        from embreex import rtcore_scene
+        from embreex.mesh_construction import TriangleMesh
+
+        triangles = np.ascontiguousarray(triangles, dtype=np.float32).reshape(-1, 3, 3)
+        if len(triangles) == 0:
+            raise ValueError("the scene to scan has no triangles")
+        self.labels = np.asarray(labels, dtype=np.int32)
+        self.normals = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
+        self.normals /= np.maximum(np.linalg.norm(self.normals, axis=1, keepdims=True), 1e-20)
+        self.max_range = float(max_range)
+        self._scene = rtcore_scene.EmbreeScene()
+        TriangleMesh(self._scene, triangles)
+        self._rays: dict = {}
+
+    def _camera_rays(self, intrinsics: Intrinsics) -> np.ndarray:
+        """(h * w, 3) float32 unit ray directions in the camera frame (OpenCV), through pixel centres."""
+        if intrinsics not in self._rays:
+            u, v = np.meshgrid(np.arange(intrinsics.width, dtype=np.float64), np.arange(intrinsics.height, dtype=np.float64))
+            rays = np.stack([(u - intrinsics.cx) / intrinsics.fx, (v - intrinsics.cy) / intrinsics.fy, np.ones_like(u)], axis=-1)
+            self._rays[intrinsics] = (rays / np.linalg.norm(rays, axis=-1, keepdims=True)).reshape(-1, 3).astype(np.float32)
+        return self._rays[intrinsics]
+
+    def _trace(self, camera_to_world, rays, query):
+        directions = rays @ camera_to_world[:3, :3].T.astype(np.float32)
+        origins = np.ascontiguousarray(np.broadcast_to(camera_to_world[:3, 3].astype(np.float32), directions.shape))
+        far = np.full(len(rays), self.max_range, dtype=np.float32)  # rays stop at the range: faster
+        return self._scene.run(origins, np.ascontiguousarray(directions), dists=far, query=query)
+
+    def depth_image(self, camera_to_world: np.ndarray, intrinsics: Intrinsics) -> np.ndarray:
+        """(h, w) float32 planar depth in metres, 0 where nothing is hit within range."""
+        rays = self._camera_rays(intrinsics)
+        distance = self._trace(camera_to_world, rays, "DISTANCE")
+        depth = np.where(distance < self.max_range, distance * rays[:, 2], 0.0).astype(np.float32)
+        return depth.reshape(intrinsics.height, intrinsics.width)
+
+    def hit_triangles(self, camera_to_world: np.ndarray, intrinsics: Intrinsics, pixels: np.ndarray) -> np.ndarray:
+        """Index of the triangle seen at each of `pixels` (flat indices), -1 where none."""
+        triangle = self._trace(camera_to_world, self._camera_rays(intrinsics)[pixels], "INTERSECT")
+        return np.asarray(triangle, dtype=np.int64)
+
+    def hit_classes(self, camera_to_world, intrinsics, pixels) -> np.ndarray:
+        """Class of the face seen at each of `pixels`, 0 where none."""
+        triangle = self.hit_triangles(camera_to_world, intrinsics, pixels)
+        return np.where(triangle >= 0, self.labels[np.maximum(triangle, 0)], 0).astype(np.uint8)
+
+    def scan(self, trajectory: Trajectory, process, model: ScannerModel = ScannerModel(), seed: int = 0, threads: int = 2,
+             pixel_stride: int = 1):
+        """Scan every pose (the scanner model applied, deterministic for `seed`) and return
+        [process(frame index, camera_to_world used, depth, points (n, 3) world, pixel index of
+        each point (n,))] in frame order; with `pixel_stride` s, depth images are taken through
+        every s-th pixel (`Intrinsics.subsampled`). `process` runs in the tracing threads, so per-frame
+        work overlaps the ray casting."""
+        rng = np.random.default_rng(seed)
+        poses = trajectory.camera_to_world.copy()
+        if model.drift_per_second:
+            steps = np.diff(trajectory.timestamps, prepend=trajectory.timestamps[0])
+            walk = np.cumsum(rng.normal(0, 1, (len(poses), 3)) * model.drift_per_second * np.sqrt(np.maximum(steps, 0))[:, None], axis=0)
+            poses[:, :3, 3] += walk
+        seeds = rng.integers(0, 2**63, len(poses))
+        camera = trajectory.intrinsics.subsampled(pixel_stride)
+        rays = self._camera_rays(camera)
+
+        def one(index):
+            depth = self.depth_image(poses[index], camera)
+            if model.enabled:
+                depth = self._imperfect(depth, poses[index], camera, np.random.default_rng(seeds[index]), model)
+            pixels = np.flatnonzero(depth.ravel() > 0)
+            camera_points = rays[pixels] * (depth.ravel()[pixels] / rays[pixels, 2])[:, None]
+            points = camera_points @ poses[index][:3, :3].T.astype(np.float32) + poses[index][:3, 3].astype(np.float32)
+            return process(index, poses[index], depth, points, pixels)
+
+        with ThreadPoolExecutor(threads) as pool:
+            return list(pool.map(one, range(len(poses))))
+
+    def _imperfect(self, depth, pose, intrinsics, rng, model):
+        depth = depth.copy().ravel()
+        hit = np.flatnonzero(depth > 0)
+        if model.noise_base or model.noise_quadratic:
+            sigma = model.noise_base + model.noise_quadratic * depth[hit] ** 2
+            depth[hit] += rng.normal(0, 1, len(hit)) * sigma
+        if model.grazing_dropout or model.window_dropout:
+            triangle = self.hit_triangles(pose, intrinsics, hit)
+            seen = np.maximum(triangle, 0)
+            drop = np.zeros(len(hit), dtype=bool)
+            if model.grazing_dropout:
+                world_rays = self._camera_rays(intrinsics)[hit] @ pose[:3, :3].T
+                cosine = np.abs(np.einsum("ij,ij->i", world_rays, self.normals[seen]))
+                drop |= (cosine < np.cos(np.radians(75))) & (rng.random(len(hit)) < model.grazing_dropout)
+            if model.window_dropout:
+                drop |= (self.labels[seen] == WINDOW) & (rng.random(len(hit)) < model.window_dropout)
+            depth[hit[drop]] = 0.0
+        return np.maximum(depth, 0.0).reshape(intrinsics.height, intrinsics.width)
