@@ -16,6 +16,8 @@ from ..dataset_tools.camera import matrix_to_quaternion, quaternion_to_matrix
 from . import compat
 
 TIMESTAMP = "pstruct_timestamp"
+EXACT_POSES = "pstruct_exact_poses"
+EXACT_TIMESTAMPS = "pstruct_exact_timestamps"
 INTRINSICS = "pstruct_intrinsics"
 FIRST_FRAME = 1
 
@@ -35,6 +37,10 @@ def embed_trajectory(context, trajectory: Trajectory, name: str, collection) -> 
     camera.rotation_mode = 'QUATERNION'
     camera[TIMESTAMP] = 0.0
     _write_keyframes(camera, trajectory)
+    # The poses as given, in full precision: keyframes are float32, and records made from an
+    # unedited trajectory must not depend on that rounding.
+    camera[EXACT_POSES] = trajectory.camera_to_world.ravel().tolist()
+    camera[EXACT_TIMESTAMPS] = trajectory.timestamps.tolist()
     scene = context.scene
     scene.frame_end = max(scene.frame_end, FIRST_FRAME + len(trajectory) - 1)
     if scene.camera is None:
@@ -85,7 +91,19 @@ def read_trajectory(camera) -> Trajectory:
     matrices = np.tile(np.eye(4), (len(frames), 1, 1))
     matrices[:, :3, :3] = quaternion_to_matrix(quaternion)
     matrices[:, :3, 3] = location
-    return Trajectory(stamps, opencv_to_opengl(matrices), intrinsics_of(camera))
+    keyed = Trajectory(stamps, opencv_to_opengl(matrices), intrinsics_of(camera))
+    return _exact_if_unedited(camera, keyed)
+
+
+def _exact_if_unedited(camera, keyed: Trajectory) -> Trajectory:
+    """The full-precision poses stored at import, when the keyframes still hold them."""
+    if EXACT_POSES not in camera:
+        return keyed
+    poses = np.array(camera[EXACT_POSES], dtype=np.float64).reshape(-1, 4, 4)
+    stamps = np.array(camera[EXACT_TIMESTAMPS], dtype=np.float64)
+    if len(poses) == len(keyed) and np.allclose(poses, keyed.camera_to_world, atol=1e-4) and np.allclose(stamps, keyed.timestamps, atol=1e-3):
+        return Trajectory(stamps, poses, keyed.intrinsics)
+    return keyed
 
 
 def _evaluate(fcurve, frames, default):
