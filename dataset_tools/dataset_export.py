@@ -14,42 +14,22 @@ import json
 import os
 import shutil
 import zlib
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
 from . import __version__
-from .camera import Trajectory
 from .classes import CLASSES
 from .files import write_json
-from .grids import (ftdf, level_specs, occupancy, priority_vote, projective_tsdf, sample_surface,
+from .grids import (ftdf, level_specs, priority_vote, projective_tsdf, sample_surface,
                     surface_channel, target_tdf)
 from .mesh import LabeledMesh, face_normals_and_areas
 from .scanner import Scanner, ScannerModel
+from .scenes import ExportError, RoomSource, SceneSource
 
 DATASET_FORMAT = "permanent-structures/dataset"
 RECORD_FORMAT = "permanent-structures/record"
-
-
-class ExportError(ValueError):
-    """Input that can't become a record; the message names the room and says why."""
-
-
-@dataclass
-class RoomSource:
-    room_id: str
-    mesh: LabeledMesh  # the room's own complete labeled model
-    trajectories: list[Trajectory]
-
-
-@dataclass
-class SceneSource:
-    house_id: str
-    triangles: np.ndarray  # (t, 3, 3) the whole house, what the scanner sees
-    labels: np.ndarray
-    rooms: list[RoomSource]
-    provenance: dict = field(default_factory=dict)  # generator seed, or source .blend
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from .camera import Intrinsics, Trajectory
-from .dataset_export import ExportError, RoomSource, SceneSource
+from .scenes import ExportError, RoomSource, SceneSource
 from .house_files import read_house_json, read_room
 from .mesh import LabeledMesh, concatenate
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from . import __version__
 from .camera import Intrinsics, Trajectory
-from .classes import BY_ID, CEILING, DOOR, DOOR_FRAME, FLOOR, PERMANENT_IDS, SLANTED_CEILING, WINDOW
+from .classes import BY_ID, CEILING, FLOOR, PERMANENT_IDS, SLANTED_CEILING
 from .furniture import furnish
 from .house_plan import StoreyPlan, plan_openings, plan_step, plan_storey
 from .mesh import LabeledMesh, concatenate, face_normals_and_areas

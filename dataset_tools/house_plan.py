@@ -230,7 +230,6 @@ def shared_walls(storey: StoreyPlan):
 
 def plan_openings(storey: StoreyPlan, rng, front_door: bool) -> None:
     """Doors between rooms (every room reachable), an outside door, and windows in outer walls."""
-    half = storey.half
     walls = shared_walls(storey)
     interior = [w for w in walls if w[4] >= 0 and w[5] >= 0]
     rng.shuffle(interior)

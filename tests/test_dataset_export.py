@@ -2,7 +2,6 @@
 
 import json
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,7 +11,7 @@ from dataset_tools.classes import OBJECT, WALL, WINDOW
 from dataset_tools.dataset_export import ExportError, ExportSettings, read_record, split_houses
 from dataset_tools.export_run import export
 from dataset_tools.export_sources import write_bundle
-from dataset_tools.dataset_export import RoomSource, SceneSource
+from dataset_tools.scenes import RoomSource, SceneSource
 from dataset_tools.grids import GridSpec, GridTooLarge, ftdf, level_specs, priority_vote, projective_tsdf, surface_channel, target_tdf
 from dataset_tools.house_files import write_house
 from dataset_tools.house_generator import generate_house
