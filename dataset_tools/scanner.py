@@ -48,6 +48,7 @@ class Scanner:
         self.labels = np.asarray(labels, dtype=np.int32)
         self.normals = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
         self.normals /= np.maximum(np.linalg.norm(self.normals, axis=1, keepdims=True), 1e-20)
+        self.offsets = np.einsum("ij,ij->i", self.normals, triangles[:, 0])  # n . x = offset on each triangle
         self.max_range = float(max_range)
         self._scene = rtcore_scene.EmbreeScene()
         TriangleMesh(self._scene, triangles)
@@ -73,6 +74,24 @@ class Scanner:
         distance = self._trace(camera_to_world, rays, "DISTANCE")
         depth = np.where(distance < self.max_range, distance * rays[:, 2], 0.0).astype(np.float32)
         return depth.reshape(intrinsics.height, intrinsics.width)
+
+    def depth_and_class_image(self, camera_to_world: np.ndarray, intrinsics: Intrinsics):
+        """(depth, hit class) images from one trace (hit triangles only; the distance follows
+        from the hit triangle's plane): planar depth as depth_image, class 0 where nothing is hit."""
+        rays = self._camera_rays(intrinsics)
+        directions = rays @ camera_to_world[:3, :3].T.astype(np.float32)
+        origin = camera_to_world[:3, 3].astype(np.float32)
+        triangle = self._trace(camera_to_world, rays, "INTERSECT")
+        hit = triangle >= 0
+        seen = triangle[hit]
+        normals = self.normals[seen]
+        distance = (self.offsets[seen] - normals @ origin) / np.einsum("ij,ij->i", normals, directions[hit])
+        depth = np.zeros(len(rays), dtype=np.float32)
+        depth[hit] = distance * rays[hit, 2]
+        classes = np.zeros(len(rays), dtype=np.uint8)
+        classes[hit] = self.labels[seen]
+        shape = (intrinsics.height, intrinsics.width)
+        return depth.reshape(shape), classes.reshape(shape)
 
     def hit_triangles(self, camera_to_world: np.ndarray, intrinsics: Intrinsics, pixels: np.ndarray) -> np.ndarray:
         """Index of the triangle seen at each of `pixels` (flat indices), -1 where none."""

@@ -1,8 +1,10 @@
 """`make demo`: generate a labeled house in headless Blender, with its scanner trajectories,
-check auto-label against its true labels, save it and render each storey.
+check auto-label against its true labels, save it, render each storey, and export it as a
+training dataset with the add-on's one-click export.
 
-Outputs in demo/out/: house.blend (the house, trajectories embedded as cameras) and
-house_storey_<k>.png (class colours, trajectories in magenta).
+Outputs in demo/out/: house.blend (the house, trajectories embedded as cameras),
+house_storey_<k>.png (class colours, trajectories in magenta), dataset/ (one record per room)
+and record_slices/ (PNG slices of one record's input and target).
 """
 
 import shutil
@@ -14,7 +16,9 @@ import numpy as np
 from dataset_tools.auto_label import propose_labels
 from dataset_tools.classes import BY_ID, PERMANENT_IDS
 from dataset_tools.house_generator import generate_house
+from dataset_tools.inspect import describe
 from dataset_tools.mesh import face_normals_and_areas
+from dataset_tools.record_pictures import write_slices
 from tools import blender_session
 
 from .render import render_class_colors, trajectory_tubes
@@ -49,8 +53,15 @@ def main() -> int:
         written.append(render_class_colors(bpy, OUT / f"house_storey_{index}.png", meshes))
         for tube in tubes:
             bpy.data.meshes.remove(tube.data)
+    print("Exporting the training dataset (pstruct.export_dataset)...")
+    bpy.context.preferences.addons[blender_session.EXTENSION_MODULE].preferences.toolkit_python = sys.executable
+    dataset = OUT / "dataset"
+    bpy.ops.pstruct.export_dataset(directory=str(dataset), overwrite=True)
+    record = sorted((dataset / "records").iterdir())[0]
+    slices = write_slices(record, OUT / "record_slices")
     shutil.rmtree(user_dir, ignore_errors=True)
-    print("Wrote " + ", ".join(str(p.relative_to(ROOT)) for p in [blend, *written]))
+    print(describe(dataset))
+    print("Wrote " + ", ".join(str(p.relative_to(ROOT)) for p in [blend, *written, dataset, *slices]))
     return 0
 
 
