@@ -59,19 +59,27 @@ class Scanner:
         if intrinsics not in self._rays:
             u, v = np.meshgrid(np.arange(intrinsics.width, dtype=np.float64), np.arange(intrinsics.height, dtype=np.float64))
             rays = np.stack([(u - intrinsics.cx) / intrinsics.fx, (v - intrinsics.cy) / intrinsics.fy, np.ones_like(u)], axis=-1)
-            self._rays[intrinsics] = (rays / np.linalg.norm(rays, axis=-1, keepdims=True)).reshape(-1, 3).astype(np.float32)
-        return self._rays[intrinsics]
+            rays = (rays / np.linalg.norm(rays, axis=-1, keepdims=True)).reshape(-1, 3).astype(np.float32)
+            self._rays[intrinsics] = (rays, np.ascontiguousarray(rays.T))
+        return self._rays[intrinsics][0]
 
-    def _trace(self, camera_to_world, rays, query):
-        directions = rays @ camera_to_world[:3, :3].T.astype(np.float32)
-        origins = np.ascontiguousarray(np.broadcast_to(camera_to_world[:3, 3].astype(np.float32), directions.shape))
-        far = np.full(len(rays), self.max_range, dtype=np.float32)  # rays stop at the range: faster
-        return self._scene.run(origins, np.ascontiguousarray(directions), dists=far, query=query)
+    def _world_rays(self, camera_to_world, intrinsics, pixels=None) -> np.ndarray:
+        """(n, 3) float32 unit ray directions in world axes, for all pixels or `pixels`."""
+        self._camera_rays(intrinsics)
+        columns = self._rays[intrinsics][1] if pixels is None else self._rays[intrinsics][1][:, pixels]
+        return _rotate_columns(columns, camera_to_world)
+
+    def _trace(self, camera_to_world, directions, query):
+        """Trace world-axis `directions` (n, 3) from the camera's position."""
+        origins = np.empty_like(directions)
+        origins[:] = camera_to_world[:3, 3]
+        far = np.full(len(directions), self.max_range, dtype=np.float32)  # rays stop at the range: faster
+        return self._scene.run(origins, directions, dists=far, query=query)
 
     def depth_image(self, camera_to_world: np.ndarray, intrinsics: Intrinsics) -> np.ndarray:
         """(h, w) float32 planar depth in metres, 0 where nothing is hit within range."""
         rays = self._camera_rays(intrinsics)
-        distance = self._trace(camera_to_world, rays, "DISTANCE")
+        distance = self._trace(camera_to_world, self._world_rays(camera_to_world, intrinsics), "DISTANCE")
         depth = np.where(distance < self.max_range, distance * rays[:, 2], 0.0).astype(np.float32)
         return depth.reshape(intrinsics.height, intrinsics.width)
 
@@ -79,13 +87,15 @@ class Scanner:
         """(depth, hit class) images from one trace (hit triangles only; the distance follows
         from the hit triangle's plane): planar depth as depth_image, class 0 where nothing is hit."""
         rays = self._camera_rays(intrinsics)
-        directions = rays @ camera_to_world[:3, :3].T.astype(np.float32)
         origin = camera_to_world[:3, 3].astype(np.float32)
-        triangle = self._trace(camera_to_world, rays, "INTERSECT")
+        world = self._world_rays(camera_to_world, intrinsics)
+        triangle = self._trace(camera_to_world, world, "INTERSECT")
         hit = triangle >= 0
         seen = triangle[hit]
         normals = self.normals[seen]
-        distance = (self.offsets[seen] - normals @ origin) / np.einsum("ij,ij->i", normals, directions[hit])
+        directions = world[hit]
+        towards = normals[:, 0] * directions[:, 0] + normals[:, 1] * directions[:, 1] + normals[:, 2] * directions[:, 2]
+        distance = (self.offsets[seen] - (normals[:, 0] * origin[0] + normals[:, 1] * origin[1] + normals[:, 2] * origin[2])) / towards
         depth = np.zeros(len(rays), dtype=np.float32)
         depth[hit] = distance * rays[hit, 2]
         classes = np.zeros(len(rays), dtype=np.uint8)
@@ -95,7 +105,7 @@ class Scanner:
 
     def hit_triangles(self, camera_to_world: np.ndarray, intrinsics: Intrinsics, pixels: np.ndarray) -> np.ndarray:
         """Index of the triangle seen at each of `pixels` (flat indices), -1 where none."""
-        triangle = self._trace(camera_to_world, self._camera_rays(intrinsics)[pixels], "INTERSECT")
+        triangle = self._trace(camera_to_world, self._world_rays(camera_to_world, intrinsics, pixels), "INTERSECT")
         return np.asarray(triangle, dtype=np.int64)
 
     def hit_classes(self, camera_to_world, intrinsics, pixels) -> np.ndarray:
@@ -125,8 +135,11 @@ class Scanner:
             if model.enabled:
                 depth = self._imperfect(depth, poses[index], camera, np.random.default_rng(seeds[index]), model)
             pixels = np.flatnonzero(depth.ravel() > 0)
-            camera_points = rays[pixels] * (depth.ravel()[pixels] / rays[pixels, 2])[:, None]
-            points = camera_points @ poses[index][:3, :3].T.astype(np.float32) + poses[index][:3, 3].astype(np.float32)
+            along = depth.ravel()[pixels] / rays[pixels, 2]  # distance along each ray
+            world = self._world_rays(poses[index], camera, pixels)
+            points = np.empty((len(pixels), 3), dtype=np.float32)
+            for axis in range(3):
+                points[:, axis] = poses[index][axis, 3] + world[:, axis] * along
             return process(index, poses[index], depth, points, pixels)
 
         with ThreadPoolExecutor(threads) as pool:
@@ -143,10 +156,22 @@ class Scanner:
             seen = np.maximum(triangle, 0)
             drop = np.zeros(len(hit), dtype=bool)
             if model.grazing_dropout:
-                world_rays = self._camera_rays(intrinsics)[hit] @ pose[:3, :3].T
+                world_rays = self._world_rays(pose, intrinsics, hit)
                 cosine = np.abs(np.einsum("ij,ij->i", world_rays, self.normals[seen]))
                 drop |= (cosine < np.cos(np.radians(75))) & (rng.random(len(hit)) < model.grazing_dropout)
             if model.window_dropout:
                 drop |= (self.labels[seen] == WINDOW) & (rng.random(len(hit)) < model.window_dropout)
             depth[hit[drop]] = 0.0
         return np.maximum(depth, 0.0).reshape(intrinsics.height, intrinsics.width)
+
+
+def _rotate_columns(columns: np.ndarray, camera_to_world: np.ndarray) -> np.ndarray:
+    """(3, n) float32 camera-frame vectors as (n, 3) world-axis vectors, from contiguous columns.
+    Not `vectors @ R.T`: BLAS starts threads of its own inside each tracing thread and the two
+    cores are oversubscribed (measured: 51 against 32 ms per frame); not broadcasting over rows
+    of 3 either, numpy's slowest inner loop."""
+    rotation = camera_to_world[:3, :3].astype(np.float32)
+    out = np.empty((columns.shape[1], 3), dtype=np.float32)
+    for row in range(3):
+        out[:, row] = rotation[row, 0] * columns[0] + rotation[row, 1] * columns[1] + rotation[row, 2] * columns[2]
+    return out
