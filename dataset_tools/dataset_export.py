@@ -12,6 +12,7 @@ records for the same scene.
 
 import json
 import os
+import re
 import shutil
 import zlib
 from dataclasses import asdict, dataclass
@@ -52,7 +53,8 @@ class ExportSettings:
 
 
 def record_id(house_id: str, room_id: str, trajectory: int) -> str:
-    return f"{house_id}__{room_id}__t{trajectory}"
+    """The record's name, also its folder's: anything but letters, digits, '.', '-' becomes '_'."""
+    return re.sub(r"[^\w.-]", "_", f"{house_id}__{room_id}__t{trajectory}")
 
 
 def _stable_seed(text: str) -> int:

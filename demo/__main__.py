@@ -58,6 +58,7 @@ def main() -> int:
     dataset = OUT / "dataset"
     bpy.ops.pstruct.export_dataset(directory=str(dataset), overwrite=True)
     record = sorted((dataset / "records").iterdir())[0]
+    shutil.rmtree(OUT / "record_slices", ignore_errors=True)
     slices = write_slices(record, OUT / "record_slices")
     shutil.rmtree(user_dir, ignore_errors=True)
     print(describe(dataset))
