@@ -20,7 +20,6 @@ from dataset_tools.grids import ftdf
 from dataset_tools.house_files import write_house
 from dataset_tools.house_generator import _build_room, generate_house, house_seed
 from dataset_tools.house_plan import plan_openings, plan_storey
-from dataset_tools.mesh import concatenate
 from dataset_tools.scanner import Scanner
 from dataset_tools.scenes import RoomSource, SceneSource
 
