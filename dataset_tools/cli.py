@@ -69,7 +69,31 @@ def _run_export(source, out, args) -> int:
 
 
 def cmd_export(args) -> int:
-    return _run_export(args.source, Path(args.out), args)
+    source = Path(args.source)
+    if source.suffix == ".blend":
+        return _export_blend(source, Path(args.out), args)
+    return _run_export(source, Path(args.out), args)
+
+
+def _export_blend(blend: Path, out: Path, args) -> int:
+    """Gather the .blend with the add-on's own code (in a Python with bpy), then export the bundle."""
+    import importlib.util
+    import subprocess
+    import tempfile
+
+    if not blend.exists():
+        print(f"error: {blend}: no such file", file=sys.stderr)
+        return 2
+    if importlib.util.find_spec("bpy") is None:
+        print("error: exporting a .blend needs the bpy module in this Python (make install puts it in .venv)", file=sys.stderr)
+        return 2
+    bridge = Path(__file__).resolve().parent.parent / "addon" / "blend_to_bundle.py"
+    bundle = Path(tempfile.mkdtemp(prefix="pstruct-blend-")) / "scene.npz"
+    result = subprocess.run([sys.executable, str(bridge), str(blend.resolve()), str(bundle)], capture_output=True, text=True)
+    sys.stderr.write("".join(line + "\n" for line in result.stderr.splitlines() if line.startswith(("warning:", "error:"))))
+    if result.returncode != 0:
+        return 2
+    return _run_export(bundle, out, args)
 
 
 def cmd_build(args) -> int:
@@ -134,7 +158,8 @@ def build_parser() -> argparse.ArgumentParser:
     stats.add_argument("--json", help="also write the figures to this JSON file")
     stats.set_defaults(run=cmd_stats)
     export = sub.add_parser("export", help="write training records (scan inputs, labeled targets) from houses or a Blender bundle")
-    export.add_argument("source", help="folder of generated houses, one house folder, or a scene bundle (.npz) from Blender")
+    export.add_argument("source", help="folder of generated houses, one house folder, a .blend with room collections and "
+                                       "trajectories, or a scene bundle (.npz) from the add-on")
     export.add_argument("--out", required=True, help="dataset folder (an interrupted export here is resumed)")
     _add_export_options(export)
     export.set_defaults(run=cmd_export)

@@ -79,3 +79,19 @@ def test_scan_ply_opens_in_blenders_importer(toolkit, tmp_path):
     bpy.ops.wm.ply_import(filepath=str(scan))
     (cloud,) = bpy.context.selected_objects
     assert len(cloud.data.vertices) > 100 and "semantic_class" in cloud.data.attributes
+
+
+def test_command_line_exports_a_blend_like_the_add_on(toolkit, tmp_path):
+    bpy.ops.pstruct.generate_house(seed=8, poses=6)
+    blend = tmp_path / "house.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    assert bpy.ops.pstruct.export_dataset(directory=str(tmp_path / "from_blender"), voxel_sizes=(0.4, 0.2, 0.1), pixel_stride=4) == {'FINISHED'}
+    result = subprocess.run([str(TOOLKIT_PYTHON), "-m", "dataset_tools", "export", str(blend), "--out", str(tmp_path / "from_cli"), *OPTIONS],
+                            cwd=ROOT, capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    _, blender = read(tmp_path / "from_blender")
+    _, cli = read(tmp_path / "from_cli")
+    assert sorted(blender) == sorted(cli) and cli
+    for record_id in cli:
+        assert blender[record_id][0] == cli[record_id][0]
+        assert all(np.array_equal(blender[record_id][1][key], array) for key, array in cli[record_id][1].items())
