@@ -9,6 +9,7 @@ from ..dataset_tools.scenes import RoomSource, SceneSource
 from ..dataset_tools.mesh import LabeledMesh
 from . import labels
 from .house_objects import LAYOUT, room_collections
+from .palette import label_meshes
 from .trajectory_objects import is_trajectory, read_trajectory
 
 
@@ -32,7 +33,7 @@ def _as_mesh(triangles, ids) -> LabeledMesh:
 def gather(scene, source_name: str):
     """(scenes, report): one SceneSource per house (a room's parent collection; the scene for
     loose rooms), and counts for the warnings: unlabeled faces, rooms without trajectories."""
-    visible = [o for o in scene.objects if o.type == 'MESH' and o.visible_get() and o in set(labels_objects(scene))]
+    visible = [o for o in label_meshes(scene) if o.visible_get()]
     world_triangles, world_labels = _labeled_triangles(visible)
     houses, report = {}, {"unlabeled_faces": int((world_labels == 0).sum()), "rooms_without_trajectory": [], "rooms": 0}
     parents = _parents(scene)
@@ -50,12 +51,6 @@ def gather(scene, source_name: str):
     scenes = [SceneSource(house, world_triangles, world_labels, rooms, {"source": source_name, "house_collection": house})
               for house, rooms in houses.items()]
     return scenes, report
-
-
-def labels_objects(scene):
-    from .palette import label_meshes
-
-    return label_meshes(scene)
 
 
 def _parents(scene) -> dict:

@@ -32,35 +32,44 @@ def write_labeled_mesh(path, mesh: LabeledMesh, comment: str = "") -> None:
     faces["count"] = 3
     faces["corners"] = np.arange(len(triangles)).reshape(-1, 3)
     faces["semantic_class"] = mesh.labels
-    header = "\n".join([
-        "ply", "format binary_little_endian 1.0",
+    _write_binary_ply(path, [
         "comment permanent-structures labeled mesh: class ids per docs/formats.md",
         *[f"comment {line}" for line in comment.splitlines() if line],
         f"element vertex {len(vertices)}", "property float x", "property float y", "property float z",
         "property int class_id",
         f"element face {len(faces)}", "property list uchar int vertex_indices", "property int semantic_class",
-        "end_header", "",
-    ]).encode("ascii")
+    ], vertices, faces)
+
+
+def _write_binary_ply(path, header_lines, *elements) -> None:
+    """A binary little-endian PLY with `header_lines` between the format and end_header lines,
+    then the elements' records, written atomically."""
+    header = "\n".join(["ply", "format binary_little_endian 1.0", *header_lines, "end_header", ""]).encode("ascii")
     with atomic_path(path) as temporary:
         with open(temporary, "wb") as handle:
             handle.write(header)
-            handle.write(vertices.tobytes())
-            handle.write(faces.tobytes())
+            for element in elements:
+                handle.write(element.tobytes())
+
+
+def _read_header(path: Path) -> tuple[bytes, list[str], int]:
+    """(file bytes, header lines, offset of the body) of a PLY file."""
+    data = path.read_bytes()
+    end = data.find(b"end_header")
+    if not data.startswith(b"ply") or end < 0:
+        raise PlyError(f"{path}: not a PLY file (no 'ply' ... 'end_header' header)")
+    return data, data[:end].decode("ascii", errors="replace").splitlines(), data.index(b"\n", end) + 1
 
 
 def read_labeled_mesh(path) -> LabeledMesh:
     """Read a labeled mesh written by write_labeled_mesh."""
     path = Path(path)
-    data = path.read_bytes()
-    end = data.find(b"end_header\n")
-    if not data.startswith(b"ply\n") or end < 0:
-        raise PlyError(f"{path}: not a PLY file (no 'ply' ... 'end_header' header)")
-    header = data[:end].decode("ascii", errors="replace").splitlines()
+    data, header, body_start = _read_header(path)
     counts = {line.split()[1]: int(line.split()[2]) for line in header if line.startswith("element ")}
     if "format binary_little_endian 1.0" not in header or "property int semantic_class" not in header:
         raise PlyError(f"{path}: not a labeled mesh (expected binary_little_endian with a face "
                        "property 'semantic_class'; write it with dataset_tools.ply.write_labeled_mesh)")
-    body = memoryview(data)[end + len(b"end_header\n"):]
+    body = memoryview(data)[body_start:]
     size = counts.get("vertex", 0) * _VERTEX.itemsize + counts.get("face", 0) * _FACE.itemsize
     if len(body) != size:
         raise PlyError(f"{path}: {len(body)} bytes of data where the header promises {size}; the file is truncated or not ours")
@@ -79,25 +88,15 @@ def write_point_cloud(path, points: np.ndarray, classes: np.ndarray) -> None:
     cloud = np.zeros(len(points), dtype=_POINT)
     cloud["x"], cloud["y"], cloud["z"] = np.asarray(points, np.float32).T
     cloud["semantic_class"] = classes
-    header = "\n".join(["ply", "format binary_little_endian 1.0", "comment permanent-structures scan points",
-                        f"element vertex {len(cloud)}", "property float x", "property float y", "property float z",
-                        "property uchar semantic_class", "end_header", ""]).encode("ascii")
-    with atomic_path(path) as temporary:
-        with open(temporary, "wb") as handle:
-            handle.write(header)
-            handle.write(cloud.tobytes())
+    _write_binary_ply(path, ["comment permanent-structures scan points", f"element vertex {len(cloud)}", "property float x",
+                             "property float y", "property float z", "property uchar semantic_class"], cloud)
 
 
 def read_point_cloud(path) -> tuple[np.ndarray, np.ndarray]:
     """(points (n, 3) float64, classes (n,) uint8, zeros if absent) of a binary or ASCII PLY
     point cloud with x, y, z vertex properties."""
     path = Path(path)
-    data = path.read_bytes()
-    end = data.find(b"end_header")
-    if not data.startswith(b"ply") or end < 0:
-        raise PlyError(f"{path}: not a PLY file")
-    header = data[:end].decode("ascii", errors="replace").splitlines()
-    body_start = data.index(b"\n", end) + 1
+    data, header, body_start = _read_header(path)
     count, properties, in_vertex, fmt = 0, [], False, None
     types = {"float": "<f4", "float32": "<f4", "double": "<f8", "float64": "<f8", "uchar": "u1", "uint8": "u1",
              "char": "i1", "int8": "i1", "ushort": "<u2", "uint16": "<u2", "short": "<i2", "int16": "<i2",
