@@ -1,0 +1,58 @@
+"""The completion network's structure: voxel groups, and the unrolled schedule matching the naive one."""
+
+import torch
+
+from ml.groups import assemble, pad_to_even, space_to_groups, split
+from ml.model import CompletionNetwork, ModelConfig
+
+
+def test_eight_groups_tile_the_grid_exactly_for_odd_sizes_too():
+    grid = torch.arange(2 * 7 * 5 * 3, dtype=torch.float32).reshape(1, 2, 7, 5, 3) + 1
+    padded = pad_to_even(grid)
+    assert padded.shape[-3:] == (8, 6, 4)
+    groups = split(padded)
+    assert len(groups) == 8 and all(g.shape == (1, 2, 4, 3, 2) for g in groups)
+    assert torch.equal(assemble(groups), padded)
+    values = torch.cat([g.flatten() for g in groups])
+    assert torch.equal(values.sort().values, padded.flatten().sort().values)  # each voxel exactly once
+    assert groups[0][0, 0, 1, 1, 1] == padded[0, 0, 2, 2, 2] and groups[5][0, 0, 0, 0, 0] == padded[0, 0, 1, 0, 1]
+    assert space_to_groups(padded).shape == (1, 16, 4, 3, 2)
+    # voxels of one group never touch: neighbours along any axis belong to other groups
+    index = torch.zeros(1, 1, 8, 6, 4)
+    for g in range(8):
+        parts = split(index)
+        parts[g] = torch.full_like(parts[g], g)
+        index = assemble(parts)
+    for axis in (2, 3, 4):
+        assert (torch.diff(index, dim=axis) != 0).all()
+
+
+def test_unrolled_and_naive_schedules_give_identical_outputs():
+    torch.manual_seed(0)
+    network = CompletionNetwork(ModelConfig(levels=3)).eval()
+    scans = [torch.randn(2, 2, 5, 4, 3), torch.randn(2, 2, 10, 8, 6), torch.randn(2, 2, 20, 16, 12)]
+    with torch.no_grad():
+        unrolled = network(scans)
+        naive = network(scans, naive=True)
+    for (tdf_a, logits_a), (tdf_b, logits_b), scan in zip(unrolled, naive, scans):
+        assert tdf_a.shape == (2, 1, *scan.shape[-3:]) and logits_a.shape == (2, 9, *scan.shape[-3:])
+        assert torch.equal(tdf_a, tdf_b) and torch.equal(logits_a, logits_b)
+    teachers = [torch.rand(2, 10, *s.shape[-3:]) for s in scans]
+    with torch.no_grad():
+        forced = network(scans, teachers=teachers)
+        forced_naive = network(scans, teachers=teachers, naive=True)
+    assert all(torch.equal(a[1], b[1]) for a, b in zip(forced, forced_naive))
+    assert not torch.equal(forced[2][1], unrolled[2][1])  # teacher forcing feeds truth, not predictions
+
+
+def test_later_groups_see_earlier_predictions():
+    """Changing group 0's prediction features changes group 7's output, never the reverse."""
+    torch.manual_seed(1)
+    network = CompletionNetwork(ModelConfig(levels=1)).eval()
+    scan = [torch.randn(1, 2, 4, 4, 4)]
+    with torch.no_grad():
+        before = network(scan)[0][1]
+        network.levels[0].predictions[0].bias.add_(1.0)
+        after = network(scan)[0][1]
+    first, last = split(before), split(after)
+    assert torch.equal(split(before)[0], split(after)[0]) and not torch.equal(first[7], last[7])
