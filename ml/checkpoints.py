@@ -1,0 +1,33 @@
+"""Checkpoints: model weights with their config and the class table, loadable with
+`torch.load(..., weights_only=True)`; written atomically."""
+
+import os
+from pathlib import Path
+
+import torch
+
+from dataset_tools.classes import CLASSES
+
+from .model import CompletionNetwork, ModelConfig
+
+
+def class_table() -> list[dict]:
+    return [{"id": c.id, "name": c.name, "priority": c.priority, "permanent": c.permanent} for c in CLASSES]
+
+
+def save(path, model, optimizer=None, **extra) -> None:
+    path = Path(path)
+    state = {"model": model.state_dict(), "config": model.config.to_dict(), "classes": class_table(), **extra}
+    if optimizer is not None:
+        state["optimizer"] = optimizer.state_dict()
+    temporary = path.with_name(f".{path.name}.partial")
+    torch.save(state, temporary)
+    os.replace(temporary, path)
+
+
+def load(path, map_location="cpu"):
+    """(model, state): the network rebuilt from the checkpoint's own config."""
+    state = torch.load(path, map_location=map_location, weights_only=True)
+    model = CompletionNetwork(ModelConfig(**state["config"]))
+    model.load_state_dict(state["model"])
+    return model, state

@@ -1,0 +1,36 @@
+"""Command line of the networks: train (evaluate and predict are still to come)."""
+
+import argparse
+import sys
+
+from .model import ModelConfig
+from .train import TrainConfig, train
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m ml", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    command = sub.add_parser("train", help="train the completion network on a dataset")
+    command.add_argument("--data", required=True, help="dataset folder (dataset.json)")
+    command.add_argument("--out", required=True, help="run folder: checkpoints, log.csv, curves.png (resumed if present)")
+    defaults = TrainConfig()
+    command.add_argument("--steps", type=int, default=defaults.steps)
+    command.add_argument("--batch-size", type=int, default=defaults.batch_size)
+    command.add_argument("--learning-rate", type=float, default=defaults.learning_rate)
+    command.add_argument("--val-every", type=int, default=defaults.val_every)
+    command.add_argument("--teacher-forcing", action="store_true", help="feed later groups the truth (ablation)")
+    command.add_argument("--no-augment", action="store_true")
+    command.add_argument("--crop", action="store_true", help="random crops instead of padding (ablation)")
+    command.add_argument("--encoding", choices=["ftdf", "tsdf"], default="ftdf")
+    command.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    config = TrainConfig(steps=args.steps, batch_size=args.batch_size, learning_rate=args.learning_rate, val_every=args.val_every,
+                         teacher_forcing=args.teacher_forcing, augment=not args.no_augment,
+                         preparation="crop" if args.crop else "pad", encoding=args.encoding, seed=args.seed)
+    try:
+        best = train(args.data, args.out, config, ModelConfig())
+    except (ValueError, FileNotFoundError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    print(f"best checkpoint: {best}")
+    return 0

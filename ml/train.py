@@ -1,0 +1,142 @@
+"""Training the completion network: a plain loop you can read in one sitting.
+
+All levels train end to end, each group on the previous groups' predictions (paper 4.1.1;
+`teacher_forcing` feeds the truth instead, for the ablation). Rooms are padded to the largest
+in the batch with a mask (4.1.4; `crop` for the ablation), augmented 8 x plus small yaw (4.1.6).
+Validation every `val_every` steps; the best checkpoint (lowest validation loss) is kept; an
+interrupted run resumes from `last.pt`; `log.csv` and `curves.png` follow the run.
+"""
+
+import csv
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from dataset_tools.classes import NUM_CLASSES
+
+from . import checkpoints
+from .data import RecordDataset, crop_batch, pad_batch
+from .losses import hierarchy_loss
+from .model import CompletionNetwork, ModelConfig
+
+
+@dataclass
+class TrainConfig:
+    steps: int = 2000
+    batch_size: int = 2
+    learning_rate: float = 2e-3
+    weight_decay: float = 1e-4
+    val_every: int = 100
+    tdf_weight: float = 1.0
+    class_weights: list = field(default_factory=lambda: [0.3, 1.0, 1.0, 1.5, 2.0, 2.0, 1.0, 1.5, 1.0])  # empty counts less
+    teacher_forcing: bool = False
+    augment: bool = True
+    preparation: str = "pad"  # or "crop"
+    crop_size: tuple = (16, 16, 16)  # coarsest voxels per crop (3.2 m at 20 cm)
+    encoding: str = "ftdf"  # or "tsdf" (the baseline's input)
+    seed: int = 0
+
+
+def teachers_of(batch):
+    """Ground-truth (tdf, one-hot classes) per level, for teacher forcing."""
+    return [torch.cat([tdf, torch.nn.functional.one_hot(classes, NUM_CLASSES).permute(0, 4, 1, 2, 3).float()], dim=1)
+            for tdf, classes in zip(batch.tdf, batch.classes)]
+
+
+def make_batch(dataset, indices, config: TrainConfig, rng):
+    samples = [dataset[i] for i in indices]
+    return crop_batch(samples, config.crop_size, rng) if config.preparation == "crop" else pad_batch(samples)
+
+
+def evaluate_loss(model, dataset, config: TrainConfig, weights) -> float:
+    model.eval()
+    losses = []
+    with torch.no_grad():
+        for start in range(0, len(dataset), config.batch_size):
+            batch = pad_batch([dataset[i] for i in range(start, min(len(dataset), start + config.batch_size))])
+            loss, _, _ = hierarchy_loss(model(batch.inputs), batch, weights, config.tdf_weight)
+            losses.append(float(loss))
+    model.train()
+    return float(np.mean(losses))
+
+
+def train(data, out, config: TrainConfig = TrainConfig(), model_config: ModelConfig = ModelConfig(), progress: bool = True):
+    """Train on `data`/train, validate on `data`/val (or train when there is none); returns the
+    path of the best checkpoint."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    torch.manual_seed(config.seed)
+    rng = np.random.default_rng(config.seed)
+    train_set = RecordDataset(data, "train", config.encoding, augment=config.augment, seed=config.seed)
+    try:
+        val_set = RecordDataset(data, "val", config.encoding)
+    except ValueError:
+        val_set = RecordDataset(data, "train", config.encoding)
+    model = CompletionNetwork(model_config)
+    optimizer = torch.optim.AdamW(model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
+    weights = torch.tensor(config.class_weights, dtype=torch.float32)
+    step, best = 0, float("inf")
+    if (out / "last.pt").exists():  # resume an interrupted run
+        model, state = checkpoints.load(out / "last.pt")
+        optimizer = torch.optim.AdamW(model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
+        optimizer.load_state_dict(state["optimizer"])
+        step, best = int(state["step"]), float(state["best_val"])
+        rng = np.random.default_rng([config.seed, step])
+    log_path = out / "log.csv"
+    new_log = not log_path.exists()
+    with open(log_path, "a", newline="") as handle:
+        log = csv.writer(handle)
+        if new_log:
+            log.writerow(["step", "train_loss", "train_l1", "train_ce", "val_loss", "seconds"])
+        bar = tqdm(total=config.steps, initial=step, desc="training", unit="step", disable=not progress)
+        started = time.perf_counter()
+        while step < config.steps:
+            batch = make_batch(train_set, rng.integers(0, len(train_set), config.batch_size), config, rng)
+            outputs = model(batch.inputs, teachers=teachers_of(batch) if config.teacher_forcing else None)
+            loss, l1, ce = hierarchy_loss(outputs, batch, weights, config.tdf_weight)
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            step += 1
+            bar.update(1)
+            loss_value = loss.item()
+            bar.set_postfix(loss=f"{loss_value:.3f}")
+            validate = step % config.val_every == 0 or step == config.steps
+            val_loss = evaluate_loss(model, val_set, config, weights) if validate else ""
+            log.writerow([step, f"{loss_value:.5f}", f"{float(l1):.5f}", f"{float(ce):.5f}",
+                          f"{val_loss:.5f}" if validate else "", f"{time.perf_counter() - started:.1f}"])
+            if validate:
+                handle.flush()
+                if val_loss < best:
+                    best = val_loss
+                    checkpoints.save(out / "best.pt", model, step=step, best_val=best, train_config=asdict(config))
+                checkpoints.save(out / "last.pt", model, optimizer, step=step, best_val=best, train_config=asdict(config))
+                plot_curves(log_path, out / "curves.png")
+        bar.close()
+    return out / "best.pt"
+
+
+def plot_curves(log_path: Path, png: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = list(csv.DictReader(open(log_path)))
+    steps = [int(r["step"]) for r in rows]
+    figure, axis = plt.subplots(figsize=(7, 4))
+    axis.plot(steps, [float(r["train_loss"]) for r in rows], label="train loss", alpha=0.6)
+    validated = [(int(r["step"]), float(r["val_loss"])) for r in rows if r["val_loss"]]
+    if validated:
+        axis.plot(*zip(*validated), "o-", label="validation loss")
+    axis.set_xlabel("step")
+    axis.set_ylabel("loss (L1 + cross-entropy, all levels)")
+    axis.set_yscale("log")
+    axis.legend()
+    figure.tight_layout()
+    figure.savefig(png)
+    plt.close(figure)

@@ -1,0 +1,104 @@
+"""Training the completion network on real records: masking, augmentation, loss going down, checkpoints."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import torch
+
+from dataset_tools.dataset_export import ExportSettings
+from dataset_tools.export_run import export
+from dataset_tools.house_files import write_house
+from dataset_tools.house_generator import generate_house
+from ml import checkpoints
+from ml.data import RecordDataset, augment, pad_batch
+from ml.losses import hierarchy_loss, level_loss
+from ml.model import ModelConfig
+from ml.train import TrainConfig, train
+
+SMALL = ModelConfig(scan_channels=16, scan_blocks=1, group_channels=4, prediction_channels=4)
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    root = tmp_path_factory.mktemp("completion")
+    for index, seed in enumerate((6, 7)):
+        write_house(generate_house(seed, poses=10), root / "houses" / f"house_{index:04d}", pictures=False)
+    export(root / "houses", root / "data", ExportSettings(voxel_sizes=(0.4, 0.2, 0.1), tsdf_frames=3, pixel_stride=4))
+    return root / "data"
+
+
+def test_padding_never_counts_in_the_loss():
+    torch.manual_seed(0)
+    tdf, logits = torch.rand(1, 1, 4, 4, 4), torch.randn(1, 9, 4, 4, 4)
+    target_tdf, target = torch.rand(1, 1, 4, 4, 4), torch.randint(0, 9, (1, 4, 4, 4))
+    mask = torch.zeros(1, 4, 4, 4, dtype=torch.bool)
+    mask[:, :2] = True
+    weights = torch.ones(9)
+    before, _, _ = level_loss(tdf, logits, target_tdf, target, mask, weights)
+    tdf[:, :, 2:] += 100.0  # garbage in the padding
+    logits[:, :, 2:] = torch.randn(1, 9, 2, 4, 4) * 50
+    after, _, _ = level_loss(tdf, logits, target_tdf, target, mask, weights)
+    assert torch.allclose(before, after)
+
+
+def test_batches_pad_to_the_largest_room_with_a_mask(dataset):
+    records = RecordDataset(dataset, "all")
+    samples = [records[i] for i in range(3)]
+    batch = pad_batch(samples)
+    for level in range(3):
+        assert batch.inputs[level].shape[-3:] == tuple(np.max([s.inputs[level].shape[-3:] for s in samples], axis=0))
+        for n, sample in enumerate(samples):
+            assert int(batch.mask[level][n].sum()) == np.prod(sample.inputs[level].shape[-3:])
+    assert all(b.shape[-1] == 2 * a.shape[-1] for a, b in zip(batch.inputs[:-1], batch.inputs[1:]))
+
+
+@pytest.mark.parametrize("quarter_turns, flip, yaw", [(1, False, 0.0), (2, True, 0.0), (3, True, 4.0)])
+def test_augmentation_moves_inputs_and_targets_together(dataset, quarter_turns, flip, yaw):
+    sample = RecordDataset(dataset, "all")[0]
+    moved = augment(sample, quarter_turns, flip, yaw, 3)
+    for level in range(3):
+        scanned = moved.inputs[level][0] >= 1 - 1e-6
+        occupied = moved.classes[level] > 0
+        # the scan is part of the room: after moving both, scanned voxels still mostly lie on target voxels
+        near = torch.nn.functional.max_pool3d(occupied[None, None].float(), 3, 1, 1)[0, 0] > 0
+        assert near[scanned].float().mean() > 0.95
+        assert torch.equal(moved.tdf[level][0] == 0, occupied)  # the TDF is the targets' own
+        assert moved.inputs[level].shape[-3:] == moved.classes[level].shape
+        if quarter_turns % 2:
+            assert moved.classes[level].shape[:2] == sample.classes[level].shape[:2][::-1]
+    assert torch.equal(augment(sample, 0, False, 0.0, 3).classes[2], sample.classes[2])
+
+
+def test_a_short_training_run_lowers_the_loss_and_checkpoints_round_trip(dataset, tmp_path):
+    config = TrainConfig(steps=40, batch_size=2, val_every=20, learning_rate=3e-3, augment=False)
+    best = train(dataset, tmp_path / "run", config, SMALL, progress=False)
+    rows = (tmp_path / "run" / "log.csv").read_text().splitlines()[1:]
+    losses = [float(r.split(",")[1]) for r in rows]
+    assert len(losses) == 40 and np.mean(losses[-10:]) < 0.8 * np.mean(losses[:5])
+    assert (tmp_path / "run" / "curves.png").read_bytes()[:4] == b"\x89PNG"
+    model, state = checkpoints.load(best)  # torch.load(..., weights_only=True)
+    assert state["classes"][6]["name"] == "wall" and state["config"] == SMALL.to_dict()
+    batch = pad_batch([RecordDataset(dataset, "all")[0]])
+    model.eval()
+    again, _ = checkpoints.load(best)
+    again.eval()
+    with torch.no_grad():
+        assert torch.equal(model(batch.inputs)[2][1], again(batch.inputs)[2][1])
+    # resuming continues from the last checkpoint instead of starting over
+    train(dataset, tmp_path / "run", replace(config, steps=50), SMALL, progress=False)
+    steps = [int(r.split(",")[0]) for r in (tmp_path / "run" / "log.csv").read_text().splitlines()[1:]]
+    assert steps == list(range(1, 51))
+
+
+def test_teacher_forcing_and_crops_train_too(dataset, tmp_path):
+    config = TrainConfig(steps=3, batch_size=2, val_every=3, teacher_forcing=True, preparation="crop", crop_size=(4, 4, 4))
+    assert train(dataset, tmp_path / "forced", config, SMALL, progress=False).exists()
+
+
+def test_hierarchy_loss_sums_levels(dataset):
+    batch = pad_batch([RecordDataset(dataset, "all")[0]])
+    perfect = [(tdf, torch.nn.functional.one_hot(classes, 9).permute(0, 4, 1, 2, 3).float() * 50)
+               for tdf, classes in zip(batch.tdf, batch.classes)]
+    loss, l1, ce = hierarchy_loss(perfect, batch, torch.ones(9))
+    assert float(l1) == 0 and float(loss) < 1e-6
