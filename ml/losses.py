@@ -1,6 +1,5 @@
 """Training losses: masked L1 on the TDF and class-weighted cross-entropy, summed over levels."""
 
-import torch
 import torch.nn.functional as F
 
 
