@@ -50,20 +50,28 @@ class Block(nn.Module):
         return torch.relu(self.body(x) + self.shortcut(x))
 
 
-class GroupNetwork(nn.Module):
-    """Predicts one group: blocks, then a TDF head and a class head."""
+class GroupHead(nn.Module):
+    """A group's subnetwork after its first layer: the rest of the first building block (its
+    3x3x3 and last 1x1x1 convs), further blocks, then a TDF head and a class head.
 
-    def __init__(self, inputs: int, config: ModelConfig):
+    The first layer (the block's first 1x1x1 conv and its 1x1x1 shortcut) is linear in the
+    group's input [scan context, previous groups' features], so the level computes the context
+    part for all 8 groups in one convolution and only the small previous-features part per group.
+    """
+
+    def __init__(self, config: ModelConfig):
         super().__init__()
-        width = 4 * config.group_channels
-        layers = [Block(inputs, config.group_channels)]
-        layers += [Block(width, config.group_channels) for _ in range(config.blocks_per_group - 1)]
-        self.blocks = nn.Sequential(*layers)
-        self.tdf = nn.Conv3d(width, 1, 1)
-        self.classes = nn.Conv3d(width, config.classes, 1)
+        c = config.group_channels
+        self.channels = c
+        self.body = nn.Sequential(nn.Conv3d(c, c, 3, padding=1), nn.ReLU(inplace=True), nn.Conv3d(c, 4 * c, 1))
+        self.blocks = nn.Sequential(*[Block(4 * c, c) for _ in range(config.blocks_per_group - 1)])
+        self.tdf = nn.Conv3d(4 * c, 1, 1)
+        self.classes = nn.Conv3d(4 * c, config.classes, 1)
 
-    def forward(self, x):
-        features = self.blocks(x)
+    def forward(self, first_layer):
+        """first_layer : (n, 5c, ...) pre-activations, the block's first conv then its shortcut."""
+        body, shortcut = first_layer[:, :self.channels], first_layer[:, self.channels:]
+        features = self.blocks(torch.relu(self.body(torch.relu(body)) + shortcut))
         return self.tdf(features), self.classes(features)
 
 
@@ -79,7 +87,11 @@ class Level(nn.Module):
         self.coarser = Block(GROUPS * prediction_inputs, config.scan_channels // 4) if has_coarser else None
         self.predictions = nn.ModuleList(nn.Conv3d(prediction_inputs, config.prediction_channels, 1) for _ in range(GROUPS))
         context = config.scan_channels * (2 if has_coarser else 1)
-        self.groups = nn.ModuleList(GroupNetwork(context + g * config.prediction_channels, config) for g in range(GROUPS))
+        first = 5 * config.group_channels  # a block's first conv (c) and shortcut (4c), per group
+        self.context_to_groups = nn.Conv3d(context, GROUPS * first, 1)  # all groups' context part at once
+        self.previous_to_group = nn.ModuleList(
+            [nn.Identity()] + [nn.Conv3d(g * config.prediction_channels, first, 1, bias=False) for g in range(1, GROUPS)])
+        self.groups = nn.ModuleList(GroupHead(config) for _ in range(GROUPS))
 
     def forward(self, scan, coarser=None, teacher=None, naive=False):
         """scan : (n, 2, x, y, z) at this level (even sizes); coarser : (n, 1 + classes, x, y, z)
@@ -90,9 +102,11 @@ class Level(nn.Module):
         if naive:
             return self._naive(scan, coarser, truth)
         context = self._context(scan, coarser)  # once, shared by all 8 groups
+        first_layers = self.context_to_groups(context).chunk(GROUPS, dim=1)
         previous, tdfs, logits = [], [], []
-        for g, network in enumerate(self.groups):
-            tdf, classes = network(torch.cat([context, *previous], dim=1))
+        for g, head in enumerate(self.groups):
+            first = first_layers[g] + self.previous_to_group[g](torch.cat(previous, dim=1)) if g else first_layers[g]
+            tdf, classes = head(first)
             tdfs.append(tdf)
             logits.append(classes)
             shown = truth[g] if truth is not None else self._as_prediction(tdf, classes)
@@ -106,18 +120,24 @@ class Level(nn.Module):
         return torch.cat(context, dim=1)
 
     def _naive(self, scan, coarser, truth):
-        """The original schedule: every group encodes the scan again and recomputes its
-        predecessors' features from the full grid, which is reassembled after every group."""
+        """The original schedule: every group encodes the scan again, recomputes its
+        predecessors' features from the full grid (reassembled after every group) and applies its
+        whole first layer to the concatenated input."""
         n, _, x, y, z = scan.shape
         x, y, z = x // 2, y // 2, z // 2
+        first = 5 * self.config.group_channels
         grid = scan.new_zeros((n, 1 + self.config.classes, 2 * x, 2 * y, 2 * z))
         tdf_grid = scan.new_zeros((n, 1, 2 * x, 2 * y, 2 * z))
         logit_grid = scan.new_zeros((n, self.config.classes, 2 * x, 2 * y, 2 * z))
-        for g, network in enumerate(self.groups):
+        for g, head in enumerate(self.groups):
             context = self._context(scan, coarser)
             parts = split(grid)
             previous = [self.predictions[p](parts[p]) for p in range(g)]
-            tdf, classes = network(torch.cat([context, *previous], dim=1))
+            weight = self.context_to_groups.weight[g * first:(g + 1) * first]
+            bias = self.context_to_groups.bias[g * first:(g + 1) * first]
+            if g:
+                weight = torch.cat([weight, self.previous_to_group[g].weight], dim=1)
+            tdf, classes = head(torch.nn.functional.conv3d(torch.cat([context, *previous], dim=1), weight, bias))
             shown = truth[g] if truth is not None else self._as_prediction(tdf, classes)
             tdf_parts, logit_parts, shown_parts = split(tdf_grid), split(logit_grid), split(grid)
             tdf_parts[g], logit_parts[g], shown_parts[g] = tdf, classes, shown

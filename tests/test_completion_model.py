@@ -36,12 +36,13 @@ def test_unrolled_and_naive_schedules_give_identical_outputs():
         naive = network(scans, naive=True)
     for (tdf_a, logits_a), (tdf_b, logits_b), scan in zip(unrolled, naive, scans):
         assert tdf_a.shape == (2, 1, *scan.shape[-3:]) and logits_a.shape == (2, 9, *scan.shape[-3:])
-        assert torch.equal(tdf_a, tdf_b) and torch.equal(logits_a, logits_b)
+        # the same weights and the same arithmetic, grouped differently: equal to float rounding
+        assert torch.allclose(tdf_a, tdf_b, atol=1e-5) and torch.allclose(logits_a, logits_b, atol=1e-5)
     teachers = [torch.rand(2, 10, *s.shape[-3:]) for s in scans]
     with torch.no_grad():
         forced = network(scans, teachers=teachers)
         forced_naive = network(scans, teachers=teachers, naive=True)
-    assert all(torch.equal(a[1], b[1]) for a, b in zip(forced, forced_naive))
+    assert all(torch.allclose(a[1], b[1], atol=1e-5) for a, b in zip(forced, forced_naive))
     assert not torch.equal(forced[2][1], unrolled[2][1])  # teacher forcing feeds truth, not predictions
 
 
