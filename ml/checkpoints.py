@@ -27,7 +27,13 @@ def save(path, model, optimizer=None, **extra) -> None:
 
 def load(path, map_location="cpu"):
     """(model, state): the network rebuilt from the checkpoint's own config."""
+    if not Path(path).exists():
+        raise FileNotFoundError(f"{path}: no such checkpoint")
     state = torch.load(path, map_location=map_location, weights_only=True)
-    model = CompletionNetwork(ModelConfig(**state["config"]))
-    model.load_state_dict(state["model"])
+    try:
+        model = CompletionNetwork(ModelConfig(**state["config"]))
+        model.load_state_dict(state["model"])
+    except (KeyError, TypeError, RuntimeError) as error:
+        raise ValueError(f"{path}: not a checkpoint of this version of the completion network "
+                         f"({str(error).splitlines()[0][:120]}); retrain it with `python -m ml train`") from None
     return model, state

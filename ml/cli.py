@@ -1,4 +1,4 @@
-"""Command line of the networks: train (evaluate and predict are still to come)."""
+"""Command line of the networks: train, evaluate (predict is still to come)."""
 
 import argparse
 import sys
@@ -23,7 +23,24 @@ def main(argv=None) -> int:
     command.add_argument("--crop", action="store_true", help="random crops instead of padding (ablation)")
     command.add_argument("--encoding", choices=["ftdf", "tsdf"], default="ftdf")
     command.add_argument("--seed", type=int, default=0)
+    evaluation = sub.add_parser("evaluate", help="Table 2 metrics of a checkpoint on a dataset split")
+    evaluation.add_argument("--data", required=True)
+    evaluation.add_argument("--checkpoint", required=True)
+    evaluation.add_argument("--split", choices=["train", "val", "test", "all"], default="test")
+    evaluation.add_argument("--json", help="write {completion, class_iou, mean_iou} here")
+    evaluation.add_argument("--out", help="folder for results.json, results.md, confusion.png and top-down comparisons")
     args = parser.parse_args(argv)
+    if args.command == "evaluate":
+        from .evaluate import evaluate
+        from .metrics import markdown
+
+        try:
+            results = evaluate(args.data, args.checkpoint, args.split, args.out, args.json)
+        except (ValueError, FileNotFoundError) as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 2
+        print(markdown(results))
+        return 0
     config = TrainConfig(steps=args.steps, batch_size=args.batch_size, learning_rate=args.learning_rate, val_every=args.val_every,
                          teacher_forcing=args.teacher_forcing, augment=not args.no_augment,
                          preparation="crop" if args.crop else "pad", encoding=args.encoding, seed=args.seed)

@@ -57,3 +57,21 @@ def test_later_groups_see_earlier_predictions():
         after = network(scan)[0][1]
     first, last = split(before), split(after)
     assert torch.equal(split(before)[0], split(after)[0]) and not torch.equal(first[7], last[7])
+
+
+def test_table_2_metrics_against_hand_counts():
+    import numpy as np
+
+    from ml.metrics import confusion, table_2
+
+    true = torch.tensor([0, 0, 1, 1, 6, 6, 6, 8, 0, 4])
+    predicted = torch.tensor([0, 6, 1, 0, 6, 6, 8, 8, 0, 4])
+    mask = torch.ones(10, dtype=torch.bool)
+    mask[-1] = False  # outside the room: never counted
+    matrix = confusion(true, predicted, mask)
+    assert matrix.sum() == 9 and matrix[6, 8] == 1 and matrix[0, 6] == 1
+    results = table_2(matrix)
+    # occupied: true {2,3,4,5,6,7}, predicted {1,2,4,5,6,7}: both 5 -> precision 5/6, recall 5/6, IoU 5/7
+    assert results["completion"] == {"precision": 5 / 6, "recall": 5 / 6, "iou": 5 / 7}
+    assert results["class_iou"] == {"floor": 0.5, "wall": 2 / 4, "object": 1 / 2}
+    assert np.isclose(results["mean_iou"], 0.5)

@@ -102,3 +102,19 @@ def test_hierarchy_loss_sums_levels(dataset):
                for tdf, classes in zip(batch.tdf, batch.classes)]
     loss, l1, ce = hierarchy_loss(perfect, batch, torch.ones(9))
     assert float(l1) == 0 and float(loss) < 1e-6
+
+
+def test_evaluate_writes_table_2_as_json_markdown_and_pictures(dataset, tmp_path):
+    import json
+
+    from ml.evaluate import evaluate
+
+    best = train(dataset, tmp_path / "run", TrainConfig(steps=4, batch_size=2, val_every=4, augment=False), SMALL, progress=False)
+    results = evaluate(dataset, best, "all", tmp_path / "eval", tmp_path / "results.json", pictures=2)
+    written = json.loads((tmp_path / "results.json").read_text())
+    assert set(written) >= {"completion", "class_iou", "mean_iou"}
+    assert set(written["completion"]) == {"precision", "recall", "iou"}
+    assert all(0 <= v <= 1 for v in [*written["completion"].values(), *written["class_iou"].values(), written["mean_iou"]])
+    assert np.array(results["confusion"]).sum() > 0
+    assert "| precision | recall | IoU |" in (tmp_path / "eval" / "results.md").read_text()
+    assert len(list((tmp_path / "eval").glob("*.png"))) == 3  # confusion matrix and two rooms

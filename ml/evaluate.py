@@ -1,0 +1,92 @@
+"""`python -m ml evaluate`: Table 2 on a split, a confusion matrix PNG and top-down comparisons."""
+
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from dataset_tools.classes import CLASSES, CEILING, SLANTED_CEILING, class_colors
+from dataset_tools.files import write_json, write_text
+
+from . import checkpoints
+from .data import RecordDataset, pad_batch
+from .metrics import confusion, markdown, table_2
+
+
+def evaluate(data, checkpoint, split: str, out=None, json_path=None, pictures: int = 4) -> dict:
+    model, _ = checkpoints.load(checkpoint)
+    model.eval()
+    dataset = RecordDataset(data, split)
+    matrix = np.zeros((len(CLASSES), len(CLASSES)), dtype=np.int64)
+    out = Path(out) if out else None
+    with torch.inference_mode():
+        for index in tqdm(range(len(dataset)), desc=f"evaluating {split}", unit="room"):
+            batch = pad_batch([dataset[index]])
+            tdf, logits = model(batch.inputs)[-1]
+            predicted = logits.argmax(dim=1)
+            matrix += confusion(batch.classes[-1], predicted, batch.mask[-1])
+            if out is not None and index < pictures:
+                top_down_comparison(out / f"{batch.records[0]}.png", batch.classes[-1][0].numpy(), predicted[0].numpy(), batch.records[0])
+    results = table_2(matrix)
+    results["split"], results["rooms"], results["confusion"] = split, len(dataset), matrix.tolist()
+    if json_path:
+        write_json(json_path, {k: results[k] for k in ("completion", "class_iou", "mean_iou", "split", "rooms")})
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        write_json(out / "results.json", results)
+        write_text(out / "results.md", markdown(results))
+        confusion_picture(out / "confusion.png", matrix)
+    return results
+
+
+def _top_view(classes: np.ndarray) -> np.ndarray:
+    visible = np.where(np.isin(classes, [CEILING, SLANTED_CEILING]), 0, classes)
+    top = visible.shape[2] - 1 - np.argmax(visible[:, :, ::-1] > 0, axis=2)
+    return np.take_along_axis(visible, top[:, :, None], axis=2)[:, :, 0]
+
+
+def top_down_comparison(path: Path, truth: np.ndarray, predicted: np.ndarray, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    colors = ListedColormap(class_colors())
+    figure, axes = plt.subplots(1, 2, figsize=(10, 5))
+    for axis, grid, name in zip(axes, (truth, predicted), ("target", "prediction")):
+        axis.imshow(_top_view(grid).T, origin="lower", cmap=colors, vmin=-0.5, vmax=len(CLASSES) - 0.5, interpolation="nearest")
+        axis.set_title(f"{name} (seen from above, ceilings left out)", fontsize=9)
+        axis.set_xticks([])
+        axis.set_yticks([])
+    figure.suptitle(title)
+    figure.tight_layout()
+    figure.savefig(path)
+    plt.close(figure)
+
+
+def confusion_picture(path: Path, matrix: np.ndarray) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = matrix / np.maximum(matrix.sum(axis=1, keepdims=True), 1)
+    figure, axis = plt.subplots(figsize=(7, 6))
+    shown = axis.imshow(rows, cmap="Blues", vmin=0, vmax=1)
+    names = [c.name for c in CLASSES]
+    axis.set_xticks(range(len(names)), names, rotation=45, ha="right")
+    axis.set_yticks(range(len(names)), names)
+    axis.set_xlabel("predicted")
+    axis.set_ylabel("true")
+    for i in range(len(names)):
+        for j in range(len(names)):
+            axis.text(j, i, f"{matrix[i, j]}", ha="center", va="center", fontsize=6, color="white" if rows[i, j] > 0.5 else "black")
+    figure.colorbar(shown, ax=axis, label="share of the true class's voxels")
+    figure.tight_layout()
+    figure.savefig(path)
+    plt.close(figure)
+
+
