@@ -9,7 +9,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
 
-from .classes import class_colors  # noqa: E402
+from .classes import CEILING, SLANTED_CEILING, class_colors  # noqa: E402
 from .files import atomic_path  # noqa: E402
 
 
@@ -31,7 +31,7 @@ def write_slices(record_folder: Path, out: Path, height_m: float = 1.2) -> list[
             ("surface channel (slice)", arrays[f"surface_{level}"][:, :, k], dict(cmap="coolwarm", vmin=-1, vmax=1)),
             ("projective TSDF (slice)", arrays[f"tsdf_{level}"][:, :, k], dict(cmap="RdBu", vmin=-metadata["d_max"], vmax=metadata["d_max"])),
             ("target classes (slice)", arrays[f"target_class_{level}"][:, :, k], dict(cmap=classes_cmap, vmin=-0.5, vmax=8.5, interpolation="nearest")),
-            ("target classes (top view)", _top_view(arrays[f"target_class_{level}"]), dict(cmap=classes_cmap, vmin=-0.5, vmax=8.5, interpolation="nearest")),
+            ("target classes (top view)", top_view(arrays[f"target_class_{level}"]), dict(cmap=classes_cmap, vmin=-0.5, vmax=8.5, interpolation="nearest")),
         ]
         figure, axes = plt.subplots(2, 3, figsize=(13, 8))
         for axis, (title, image, style) in zip(axes.ravel(), panels):
@@ -51,8 +51,9 @@ def write_slices(record_folder: Path, out: Path, height_m: float = 1.2) -> list[
     return written
 
 
-def _top_view(classes: np.ndarray) -> np.ndarray:
-    """The highest labeled voxel's class in each column, ceilings left out."""
-    visible = np.where(np.isin(classes, [2, 3]), 0, classes)
+def top_view(classes: np.ndarray) -> np.ndarray:
+    """(x, y) class of the highest labeled voxel in each column of an (x, y, z) class grid,
+    ceilings left out: the room seen from above."""
+    visible = np.where(np.isin(classes, [CEILING, SLANTED_CEILING]), 0, classes)
     top = visible.shape[2] - 1 - np.argmax(visible[:, :, ::-1] > 0, axis=2)
     return np.take_along_axis(visible, top[:, :, None], axis=2)[:, :, 0]

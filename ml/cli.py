@@ -1,4 +1,4 @@
-"""Command line of the networks: train, evaluate (predict is still to come)."""
+"""Command line of the networks: train, evaluate, predict."""
 
 import argparse
 import sys
@@ -29,7 +29,24 @@ def main(argv=None) -> int:
     evaluation.add_argument("--split", choices=["train", "val", "test", "all"], default="test")
     evaluation.add_argument("--json", help="write {completion, class_iou, mean_iou} here")
     evaluation.add_argument("--out", help="folder for results.json, results.md, confusion.png and top-down comparisons")
+    prediction = sub.add_parser("predict", help="complete and label a record or a raw point cloud (PLY, XYZ)")
+    prediction.add_argument("input", help="a record folder, or a point cloud (.ply, .xyz/.txt)")
+    prediction.add_argument("--checkpoint", required=True)
+    prediction.add_argument("--out", required=True)
     args = parser.parse_args(argv)
+    if args.command == "predict":
+        from dataset_tools.grids import GridTooLarge
+        from dataset_tools.ply import PlyError
+
+        from .predict import predict
+
+        try:
+            result = predict(args.input, args.checkpoint, args.out)
+        except (ValueError, FileNotFoundError, PlyError, GridTooLarge) as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 2
+        print(f"{result['voxels']} occupied voxels predicted; wrote {result['npz']} and its .ply and .png")
+        return 0
     if args.command == "evaluate":
         from .evaluate import evaluate
         from .metrics import markdown

@@ -6,8 +6,9 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from dataset_tools.classes import CLASSES, CEILING, SLANTED_CEILING, class_colors
+from dataset_tools.classes import CLASSES, class_colors
 from dataset_tools.files import write_json, write_text
+from dataset_tools.record_pictures import top_view
 
 from . import checkpoints
 from .data import RecordDataset, pad_batch
@@ -40,13 +41,7 @@ def evaluate(data, checkpoint, split: str, out=None, json_path=None, pictures: i
     return results
 
 
-def _top_view(classes: np.ndarray) -> np.ndarray:
-    visible = np.where(np.isin(classes, [CEILING, SLANTED_CEILING]), 0, classes)
-    top = visible.shape[2] - 1 - np.argmax(visible[:, :, ::-1] > 0, axis=2)
-    return np.take_along_axis(visible, top[:, :, None], axis=2)[:, :, 0]
-
-
-def top_down_comparison(path: Path, truth: np.ndarray, predicted: np.ndarray, title: str) -> None:
+def top_down_comparison(path: Path, truth: np.ndarray, predicted: np.ndarray, title: str, names=("target", "prediction")) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -56,8 +51,8 @@ def top_down_comparison(path: Path, truth: np.ndarray, predicted: np.ndarray, ti
     path.parent.mkdir(parents=True, exist_ok=True)
     colors = ListedColormap(class_colors())
     figure, axes = plt.subplots(1, 2, figsize=(10, 5))
-    for axis, grid, name in zip(axes, (truth, predicted), ("target", "prediction")):
-        axis.imshow(_top_view(grid).T, origin="lower", cmap=colors, vmin=-0.5, vmax=len(CLASSES) - 0.5, interpolation="nearest")
+    for axis, grid, name in zip(axes, (truth, predicted), names):
+        axis.imshow(top_view(grid).T, origin="lower", cmap=colors, vmin=-0.5, vmax=len(CLASSES) - 0.5, interpolation="nearest")
         axis.set_title(f"{name} (seen from above, ceilings left out)", fontsize=9)
         axis.set_xticks([])
         axis.set_yticks([])

@@ -118,3 +118,18 @@ def test_evaluate_writes_table_2_as_json_markdown_and_pictures(dataset, tmp_path
     assert np.array(results["confusion"]).sum() > 0
     assert "| precision | recall | IoU |" in (tmp_path / "eval" / "results.md").read_text()
     assert len(list((tmp_path / "eval").glob("*.png"))) == 3  # confusion matrix and two rooms
+
+
+def test_predict_on_a_raw_point_cloud_and_on_a_record(dataset, tmp_path):
+    from ml.predict import predict
+
+    best = train(dataset, tmp_path / "run", TrainConfig(steps=2, batch_size=1, val_every=2, augment=False), SMALL, progress=False)
+    record = next((dataset / "records").iterdir())
+    for source in (record / "scan.ply", record):
+        result = predict(source, best, tmp_path / "prediction")
+        with np.load(result["npz"], allow_pickle=False) as arrays:
+            assert arrays["class_2"].shape == arrays["tdf_2"].shape and arrays["class_2"].shape[0] == 2 * arrays["class_1"].shape[0]
+        assert result["npz"].with_suffix(".ply").exists() and result["npz"].with_suffix(".png").exists()
+    xyz = tmp_path / "points.xyz"
+    np.savetxt(xyz, np.random.default_rng(0).uniform(0, 2, (500, 3)))
+    assert predict(xyz, best, tmp_path / "prediction")["npz"].exists()

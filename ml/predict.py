@@ -1,0 +1,82 @@
+"""`python -m ml predict`: complete and label a room from a dataset record or a raw point cloud.
+
+A point cloud (PLY with x, y, z vertices, or XYZ text) is voxelized and encoded with exactly the
+export's code (dataset_tools.grids). Writes the completed labeled grids (npz), the occupied
+voxel centres of the finest level with their classes (PLY, opens in Blender) and a top-down PNG.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from dataset_tools.dataset_export import ExportSettings
+from dataset_tools.files import atomic_path
+from dataset_tools.grids import GridSpec, ftdf, level_specs, occupancy, surface_channel
+from dataset_tools.ply import read_point_cloud, write_point_cloud
+
+from . import checkpoints
+from .data import load_sample
+from .evaluate import top_down_comparison
+
+
+def read_points(path: Path) -> np.ndarray:
+    if path.suffix.lower() == ".ply":
+        return read_point_cloud(path)[0]
+    try:
+        points = np.loadtxt(path, ndmin=2)[:, :3]
+    except ValueError as error:
+        raise ValueError(f"{path}: not an XYZ text file ({error})") from None
+    return points
+
+
+def encode_points(points: np.ndarray, settings: ExportSettings = ExportSettings()):
+    """(inputs per level (2, x, y, z), specs): the export's encoding of a raw scan."""
+    if len(points) == 0:
+        raise ValueError("the point cloud is empty")
+    pad = settings.voxel_sizes[-1]
+    specs = level_specs(points.min(axis=0) - pad, points.max(axis=0) + pad, settings.voxel_sizes, settings.memory_budget)
+    occupied = occupancy(points, specs[-1])
+    inputs = [None] * len(specs)
+    for level in reversed(range(len(specs))):
+        if level < len(specs) - 1:
+            nx, ny, nz = specs[level].shape
+            occupied = occupied.reshape(nx, 2, ny, 2, nz, 2).any(axis=(1, 3, 5))
+        field = ftdf(occupied, settings.d_max)
+        inputs[level] = torch.from_numpy(np.stack([field / settings.d_max, surface_channel(field, settings.d_max)]).astype(np.float32))
+    return inputs, specs
+
+
+def predict(source, checkpoint, out) -> dict:
+    source, out = Path(source), Path(out)
+    model, _ = checkpoints.load(checkpoint)
+    model.eval()
+    if source.is_dir() and (source / "record.json").exists():
+        import json
+
+        sample = load_sample(source)
+        inputs = sample.inputs
+        specs = [GridSpec(tuple(l["origin"]), l["voxel_size"], tuple(l["shape"])) for l in json.loads((source / "record.json").read_text())["levels"]]
+        name = sample.record
+    else:
+        inputs, specs = encode_points(read_points(source))
+        name = source.stem
+    with torch.inference_mode():
+        outputs = model([x[None] for x in inputs])
+    out.mkdir(parents=True, exist_ok=True)
+    arrays = {}
+    for level, ((tdf, logits), spec) in enumerate(zip(outputs, specs)):
+        arrays[f"class_{level}"] = logits[0].argmax(dim=0).numpy().astype(np.uint8)
+        arrays[f"tdf_{level}"] = tdf[0, 0].numpy()
+        arrays[f"origin_{level}"] = np.asarray(spec.origin)
+        arrays[f"voxel_size_{level}"] = np.asarray(spec.voxel_size)
+    with atomic_path(out / f"{name}_prediction.npz") as temporary:
+        with open(temporary, "wb") as handle:
+            np.savez_compressed(handle, **arrays)
+    finest = arrays[f"class_{len(specs) - 1}"]
+    occupied = np.argwhere(finest > 0)
+    centres = np.asarray(specs[-1].origin) + (occupied + 0.5) * specs[-1].voxel_size
+    write_point_cloud(out / f"{name}_prediction.ply", centres, finest[tuple(occupied.T)])
+    scanned = (inputs[-1][0].numpy() >= 1 - 1e-6).astype(np.uint8) * 8  # drawn in the object colour
+    top_down_comparison(out / f"{name}_prediction.png", scanned, finest, name, ("input scan", "prediction"))
+    return {"voxels": int(len(occupied)), "npz": out / f"{name}_prediction.npz"}
