@@ -1,4 +1,4 @@
-"""Command line of the networks: train, evaluate, predict."""
+"""Command line of the networks: train, evaluate, predict, ablate."""
 
 import argparse
 import sys
@@ -33,7 +33,17 @@ def main(argv=None) -> int:
     prediction.add_argument("input", help="a record folder, or a point cloud (.ply, .xyz/.txt)")
     prediction.add_argument("--checkpoint", required=True)
     prediction.add_argument("--out", required=True)
+    ablation = sub.add_parser("ablate", help="the paper's ablations at a small scale (FTDF/TSDF, pad/crop, augmentation, teacher forcing)")
+    ablation.add_argument("--data", required=True)
+    ablation.add_argument("--out", required=True)
+    ablation.add_argument("--steps", type=int, default=300, help="training steps per variant (default 300)")
+    ablation.add_argument("--split", choices=["train", "val", "test", "all"], default="val")
     args = parser.parse_args(argv)
+    if args.command == "ablate":
+        from .ablate import ablate, table
+
+        print(table(ablate(args.data, args.out, args.steps, args.split)))
+        return 0
     if args.command == "predict":
         from dataset_tools.grids import GridTooLarge
         from dataset_tools.ply import PlyError

@@ -15,10 +15,10 @@ from .data import RecordDataset, pad_batch
 from .metrics import confusion, markdown, table_2
 
 
-def evaluate(data, checkpoint, split: str, out=None, json_path=None, pictures: int = 4) -> dict:
+def evaluate(data, checkpoint, split: str, out=None, json_path=None, pictures: int = 4, encoding: str = "ftdf") -> dict:
     model, _ = checkpoints.load(checkpoint)
     model.eval()
-    dataset = RecordDataset(data, split)
+    dataset = RecordDataset(data, split, encoding)
     matrix = np.zeros((len(CLASSES), len(CLASSES)), dtype=np.int64)
     out = Path(out) if out else None
     with torch.inference_mode():

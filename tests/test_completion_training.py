@@ -133,3 +133,13 @@ def test_predict_on_a_raw_point_cloud_and_on_a_record(dataset, tmp_path):
     xyz = tmp_path / "points.xyz"
     np.savetxt(xyz, np.random.default_rng(0).uniform(0, 2, (500, 3)))
     assert predict(xyz, best, tmp_path / "prediction")["npz"].exists()
+
+
+def test_ablation_runs_every_variant_and_prints_the_papers_rows(dataset, tmp_path):
+    from ml.ablate import VARIANTS, ablate
+
+    rows = ablate(dataset, tmp_path / "ablation", steps=2, split="all", base=TrainConfig(batch_size=1, crop_size=(4, 4, 4)),
+                  model_config=SMALL, progress=False)
+    assert [r["variant"] for r in rows] == [v[0] for v in VARIANTS]
+    text = (tmp_path / "ablation" / "ablation.md").read_text()
+    assert "| pad, augmentation, FTDF | paper | 99.6 | 99.5 | 99.1 |" in text and text.count("ours, 2 steps") == 5
