@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .dataset_export import ExportError, ExportSettings, build_record, record_id, write_dataset_json, write_record
-from .export_sources import load_scene, scene_paths
+from .export_sources import load_scene, scene_outline, scene_paths
 from .scanner import Scanner
 
 
@@ -48,12 +48,12 @@ def plan(source, out: Path, force: bool) -> tuple[list[Task], list[str]]:
         shutil.rmtree(partial)  # an interrupted record: never left behind as if complete
     tasks, warnings = [], []
     for path, index in scene_paths(source):
-        scene = load_scene(path, index)
-        for r, room in enumerate(scene.rooms):
-            if not room.trajectories:
-                warnings.append(f"room {room.room_id} of {scene.house_id} has no trajectory; skipped")
-            for k in range(len(room.trajectories)):
-                tasks.append(Task(str(path), index, r, k, record_id(scene.house_id, room.room_id, k), scene.house_id))
+        house_id, rooms = scene_outline(path, index)  # headers only: the meshes are read by the workers
+        for r, (room_id, trajectories) in enumerate(rooms):
+            if not trajectories:
+                warnings.append(f"room {room_id} of {house_id} has no trajectory; skipped")
+            for k in range(trajectories):
+                tasks.append(Task(str(path), index, r, k, record_id(house_id, room_id, k), house_id))
     if not tasks:
         raise ExportError(f"{source}: no room has a trajectory; nothing to export")
     return tasks, warnings

@@ -33,6 +33,15 @@ def scene_paths(source) -> list[tuple[Path, int]]:
     return [(house, 0) for house in houses]
 
 
+def scene_outline(path: Path, index: int) -> tuple[str, list[tuple[str, int]]]:
+    """(house id, [(room id, number of trajectories)]) of a scene, read from its header only."""
+    if path.suffix == ".npz":
+        scene = read_bundle_header(path)["scenes"][index]
+        return scene["house_id"], [(room["room_id"], len(room["intrinsics"])) for room in scene["rooms"]]
+    data = read_house_json(path)
+    return path.name, [(room["room_id"], len(room["trajectories"])) for room in data["rooms"]]
+
+
 def load_scene(path: Path, index: int) -> SceneSource:
     if path.suffix == ".npz":
         return _bundle_scene(path, index)
