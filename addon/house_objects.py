@@ -6,6 +6,7 @@ import json
 import bpy
 import numpy as np
 
+from ..dataset_tools.polygons import point_in_polygon
 from . import palette
 from .mesh_objects import create_labeled_object
 from .trajectory_objects import embed_trajectory
@@ -79,17 +80,8 @@ def _inside_room(collection, positions) -> np.ndarray:
         layout = json.loads(collection[LAYOUT])
         footprint = np.array(layout["footprint"])
         low_z, high_z = layout["floor_z"] - 0.05, layout["ceiling_range"][1] + 0.05
-        return _point_in_polygon(positions[:, :2], footprint) & (positions[:, 2] >= low_z) & (positions[:, 2] <= high_z)
+        return point_in_polygon(positions[:, :2], footprint) & (positions[:, 2] >= low_z) & (positions[:, 2] <= high_z)
     if not any(o.type == 'MESH' for o in collection.all_objects):
         return np.zeros(len(positions), dtype=bool)
     low, high = room_bounds(collection)
     return ((positions >= low - 0.05) & (positions <= high + 0.05)).all(axis=1)
-
-
-def _point_in_polygon(points, polygon) -> np.ndarray:
-    """Even-odd rule, vectorized over points."""
-    x, y = points[:, 0:1], points[:, 1:2]
-    ax, ay = polygon[:, 0], polygon[:, 1]
-    bx, by = np.roll(ax, -1), np.roll(ay, -1)
-    crosses = ((ay > y) != (by > y)) & (x < (bx - ax) * (y - ay) / np.where(by != ay, by - ay, 1) + ax)
-    return crosses.sum(axis=1) % 2 == 1

@@ -73,6 +73,7 @@ def clean_mesh(mesh: LabeledMesh, what: str):
 def build_record(scanner: Scanner, scene: SceneSource, room: RoomSource, index: int, settings: ExportSettings):
     """Arrays and metadata of one record (nothing written)."""
     rid = record_id(scene.house_id, room.room_id, index)
+    seed = _stable_seed(rid)  # the scanner model's noise and the target sampling, per record
     triangles, labels, warning = clean_mesh(room.mesh, f"room {room.room_id}")
     if not (labels > 0).any():
         raise ExportError(f"room {room.room_id} of {scene.house_id} has no labeled faces; label it (auto-label) first")
@@ -97,7 +98,7 @@ def build_record(scanner: Scanner, scene: SceneSource, room: RoomSource, index: 
         classes = scanner.hit_classes(pose, camera, pixels[sample])
         return len(points), points[sample], classes, (pose, depth) if frame in tsdf_frames else None
 
-    results = scanner.scan(trajectory, per_frame, settings.scanner, seed=_stable_seed(rid), threads=settings.threads,
+    results = scanner.scan(trajectory, per_frame, settings.scanner, seed=seed, threads=settings.threads,
                            pixel_stride=settings.pixel_stride)
     if not any(hits for hits, _, _, _ in results):
         raise ExportError(f"trajectory {index} of room {room.room_id} hits nothing within {settings.max_range:g} m; "
@@ -109,7 +110,7 @@ def build_record(scanner: Scanner, scene: SceneSource, room: RoomSource, index: 
     scan_points, scan_classes = _one_per_cube(np.concatenate([r[1] for r in results]), np.concatenate([r[2] for r in results]),
                                               settings.point_spacing, low - pad)
     del results
-    target_points, target_labels = sample_surface(triangles, labels, finest.voxel_size * settings.sample_spacing, _stable_seed(rid))
+    target_points, target_labels = sample_surface(triangles, labels, finest.voxel_size * settings.sample_spacing, seed)
     arrays = {}
     scan_occupied = occupied
     for level in reversed(range(len(specs))):

@@ -14,21 +14,9 @@ from dataset_tools.house_files import read_house_json, read_room, write_house
 from dataset_tools.house_generator import generate_house, house_seed
 from dataset_tools.mesh import face_normals_and_areas
 from dataset_tools.ply import PlyError, read_labeled_mesh, write_labeled_mesh
+from dataset_tools.polygons import point_in_polygon, polygon_area
 
 HOUSES = [generate_house(house_seed(0, i)) for i in range(12)]
-
-
-def polygon_area(polygon):
-    x, y = np.asarray(polygon).T
-    return 0.5 * (np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
-
-
-def point_in_polygon(points, polygon):
-    x, y = points[:, 0:1], points[:, 1:2]
-    ax, ay = polygon[:, 0], polygon[:, 1]
-    bx, by = np.roll(ax, -1), np.roll(ay, -1)
-    crosses = ((ay > y) != (by > y)) & (x < (bx - ax) * (y - ay) / np.where(by != ay, by - ay, 1) + ax)
-    return crosses.sum(axis=1) % 2 == 1
 
 
 @pytest.mark.parametrize("house", HOUSES, ids=lambda h: f"seed{h.seed}")
