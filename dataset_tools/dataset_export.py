@@ -23,7 +23,7 @@ import numpy as np
 from . import __version__
 from .classes import CLASSES
 from .files import write_json
-from .grids import (ftdf, level_specs, priority_vote, projective_tsdf, sample_surface,
+from .grids import (ftdf, room_specs, priority_vote, projective_tsdf, sample_surface,
                     surface_channel, target_tdf)
 from .mesh import LabeledMesh, face_normals_and_areas
 from .scanner import Scanner, ScannerModel
@@ -78,8 +78,7 @@ def build_record(scanner: Scanner, scene: SceneSource, room: RoomSource, index: 
     if not (labels > 0).any():
         raise ExportError(f"room {room.room_id} of {scene.house_id} has no labeled faces; label it (auto-label) first")
     low, high = triangles.reshape(-1, 3).min(axis=0), triangles.reshape(-1, 3).max(axis=0)
-    pad = settings.voxel_sizes[-1]
-    specs = level_specs(low - pad, high + pad, settings.voxel_sizes, settings.memory_budget)
+    specs = room_specs(low, high, settings.voxel_sizes, settings.memory_budget)
     finest = specs[-1]
     trajectory = room.trajectories[index]
     occupied = np.zeros(finest.shape, dtype=bool)
@@ -108,7 +107,7 @@ def build_record(scanner: Scanner, scene: SceneSource, room: RoomSource, index: 
                           "the room's grid); is it assigned to the right room?")
     fused = [frame for _, _, _, frame in results if frame is not None]
     scan_points, scan_classes = _one_per_cube(np.concatenate([r[1] for r in results]), np.concatenate([r[2] for r in results]),
-                                              settings.point_spacing, low - pad)
+                                              settings.point_spacing, np.asarray(specs[0].origin))
     del results
     target_points, target_labels = sample_surface(triangles, labels, finest.voxel_size * settings.sample_spacing, seed)
     arrays = {}

@@ -49,6 +49,17 @@ class GridTooLarge(ValueError):
     """A room whose grids would not fit the memory budget."""
 
 
+def room_specs(low, high, voxel_sizes, memory_budget_bytes: float) -> list[GridSpec]:
+    """The grids of a room (or a scan) spanning [low, high], with a margin of 1.5 finest voxels.
+
+    Floors and walls lie on the box, and in generated houses at round coordinates; the half
+    voxel puts them at voxel centres, never on a boundary where float rounding would scatter
+    the scan's points of one flat floor across two layers of voxels (and away from the target's
+    layer)."""
+    margin = 1.5 * float(voxel_sizes[-1])
+    return level_specs(np.asarray(low, float) - margin, np.asarray(high, float) + margin, voxel_sizes, memory_budget_bytes)
+
+
 def level_specs(low, high, voxel_sizes, memory_budget_bytes: float, bytes_per_voxel: float = 20.0) -> list[GridSpec]:
     """Aligned grids over the box [low, high], finest last in `voxel_sizes` order (coarse first)."""
     voxel_sizes = [float(v) for v in voxel_sizes]

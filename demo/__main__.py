@@ -1,10 +1,12 @@
 """`make demo`: generate a labeled house in headless Blender, with its scanner trajectories,
-check auto-label against its true labels, save it, render each storey, and export it as a
-training dataset with the add-on's one-click export.
+check auto-label against its true labels, save it, render each storey, export it as a training
+dataset with the add-on's one-click export, then complete and label every room's scan with the
+shipped default model and compare it with the truth.
 
 Outputs in demo/out/: house.blend (the house, trajectories embedded as cameras),
-house_storey_<k>.png (class colours, trajectories in magenta), dataset/ (one record per room)
-and record_slices/ (PNG slices of one record's input and target).
+house_storey_<k>.png (class colours, trajectories in magenta), dataset/ (one record per room),
+record_slices/ (PNG slices of one record's input and target) and prediction/ (per room a
+top-down picture of target vs prediction, the confusion matrix, results.md).
 """
 
 import shutil
@@ -19,6 +21,9 @@ from dataset_tools.house_generator import generate_house
 from dataset_tools.inspect import describe
 from dataset_tools.mesh import face_normals_and_areas
 from dataset_tools.record_pictures import write_slices
+from ml.checkpoints import DEFAULT_CHECKPOINT
+from ml.evaluate import evaluate
+from ml.metrics import markdown
 from tools import blender_session
 
 from .render import render_class_colors, trajectory_tubes
@@ -62,7 +67,11 @@ def main() -> int:
     slices = write_slices(record, OUT / "record_slices")
     shutil.rmtree(user_dir, ignore_errors=True)
     print(describe(dataset))
-    print("Wrote " + ", ".join(str(p.relative_to(ROOT)) for p in [blend, *written, dataset, *slices]))
+    print("Completing and labeling every room's scan with the default model (python -m ml evaluate)...")
+    prediction = OUT / "prediction"
+    shutil.rmtree(prediction, ignore_errors=True)
+    print(markdown(evaluate(dataset, DEFAULT_CHECKPOINT, "all", prediction, pictures=1000)))
+    print("Wrote " + ", ".join(str(p.relative_to(ROOT)) for p in [blend, *written, dataset, *slices, prediction]))
     return 0
 
 

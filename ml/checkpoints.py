@@ -10,6 +10,8 @@ from dataset_tools.classes import CLASSES
 
 from .model import CompletionNetwork, ModelConfig
 
+DEFAULT_CHECKPOINT = Path(__file__).parent / "models" / "completion.pt"  # shipped; docs/results.md says how it was trained
+
 
 def class_table() -> list[dict]:
     return [{"id": c.id, "name": c.name, "priority": c.priority, "permanent": c.permanent} for c in CLASSES]
@@ -28,7 +30,8 @@ def save(path, model, optimizer=None, **extra) -> None:
 def load(path, map_location="cpu"):
     """(model, state): the network rebuilt from the checkpoint's own config."""
     if not Path(path).exists():
-        raise FileNotFoundError(f"{path}: no such checkpoint")
+        raise FileNotFoundError(f"{path}: no such checkpoint" + (" (the shipped default model is missing from this checkout)"
+                                                                 if Path(path) == DEFAULT_CHECKPOINT else ""))
     state = torch.load(path, map_location=map_location, weights_only=True)
     try:
         model = CompletionNetwork(ModelConfig(**state["config"]))

@@ -3,6 +3,8 @@
 import argparse
 import sys
 
+from .checkpoints import DEFAULT_CHECKPOINT
+from .inference import DEFAULT_BUDGET
 from .model import ModelConfig
 from .train import TrainConfig, train
 
@@ -20,6 +22,8 @@ def main(argv=None) -> int:
     command.add_argument("--val-every", type=int, default=defaults.val_every)
     command.add_argument("--teacher-forcing", action="store_true", help="feed later groups the truth (ablation)")
     command.add_argument("--no-augment", action="store_true")
+    command.add_argument("--yaw-fraction", type=float, default=defaults.yaw_fraction,
+                         help=f"share of samples also turned by a small random yaw (default {defaults.yaw_fraction})")
     command.add_argument("--crop", action="store_true", help="random crops instead of padding (ablation)")
     command.add_argument("--encoding", choices=["ftdf", "tsdf"], default="ftdf")
     command.add_argument("--seed", type=int, default=0)
@@ -31,8 +35,11 @@ def main(argv=None) -> int:
     evaluation.add_argument("--out", help="folder for results.json, results.md, confusion.png and top-down comparisons")
     prediction = sub.add_parser("predict", help="complete and label a record or a raw point cloud (PLY, XYZ)")
     prediction.add_argument("input", help="a record folder, or a point cloud (.ply, .xyz/.txt)")
-    prediction.add_argument("--checkpoint", required=True)
+    prediction.add_argument("--checkpoint", default=str(DEFAULT_CHECKPOINT),
+                            help="completion network checkpoint (default: the shipped model, ml/models/completion.pt)")
     prediction.add_argument("--out", required=True)
+    prediction.add_argument("--memory-budget", type=float, default=DEFAULT_BUDGET / 2**20,
+                            help=f"MB of working memory; larger rooms run in tiles (default {DEFAULT_BUDGET // 2**20})")
     ablation = sub.add_parser("ablate", help="the paper's ablations at a small scale (FTDF/TSDF, pad/crop, augmentation, teacher forcing)")
     ablation.add_argument("--data", required=True)
     ablation.add_argument("--out", required=True)
@@ -51,7 +58,7 @@ def main(argv=None) -> int:
         from .predict import predict
 
         try:
-            result = predict(args.input, args.checkpoint, args.out)
+            result = predict(args.input, args.checkpoint, args.out, int(args.memory_budget * 2**20))
         except (ValueError, FileNotFoundError, PlyError, GridTooLarge) as error:
             print(f"error: {error}", file=sys.stderr)
             return 2
@@ -69,7 +76,7 @@ def main(argv=None) -> int:
         print(markdown(results))
         return 0
     config = TrainConfig(steps=args.steps, batch_size=args.batch_size, learning_rate=args.learning_rate, val_every=args.val_every,
-                         teacher_forcing=args.teacher_forcing, augment=not args.no_augment,
+                         teacher_forcing=args.teacher_forcing, augment=not args.no_augment, yaw_fraction=args.yaw_fraction,
                          preparation="crop" if args.crop else "pad", encoding=args.encoding, seed=args.seed)
     try:
         best = train(args.data, args.out, config, ModelConfig())

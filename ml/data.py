@@ -1,7 +1,8 @@
 """Records as tensors: loading, the 8 x augmentation (plus small yaw), padding with a mask, crops.
 
-A sample holds, per level (coarse to fine), the input (2, x, y, z): FTDF / d_max and the surface
+A sample holds, per level (coarse to fine), the input (5, x, y, z): FTDF / d_max and the surface
 channel (or the projective TSDF / d_max and a known-space channel for the baseline encoding),
+then the three room-frame channels of `frame_channels`,
 the target TDF (1, x, y, z) and the target classes (x, y, z). Level l's shape is the coarsest
 shape times 2^l, and stays so through augmentation, padding and cropping.
 """
@@ -18,9 +19,47 @@ from dataset_tools.dataset_export import read_record
 from dataset_tools.grids import ftdf, surface_channel, target_tdf
 
 
+def scan_box(occupied: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(low, high) inclusive voxel indices of the bounding box of a scan's occupied voxels
+    (the whole grid when nothing is occupied)."""
+    occupied = np.asarray(occupied, dtype=bool)
+    if not occupied.any():
+        return np.zeros(3, int), np.array(occupied.shape) - 1
+    index = np.argwhere(occupied)
+    return index.min(axis=0), index.max(axis=0)
+
+
+def frame_channels(shape, low, high, reach: float) -> torch.Tensor:
+    """(3, x, y, z): how far each voxel lies above the bottom, below the top and inside the
+    nearest side of the box [low, high] (voxel indices), in voxels clipped to [0, reach],
+    scaled to (0, 1] (0 only in a batch's padding).
+
+    The box is the scan's own bounding box, known for a raw point cloud as for a record, and
+    floors, flat ceilings and most walls of a room lie on it. The paper's network learns where
+    the room's outer boundary is from its whole spatial extent (4.1.4), with a receptive field
+    as big as the room; these channels hand a network of a few layers the same knowledge. Turns
+    and flips about the vertical axis move them with the grid."""
+    x, y, z = torch.meshgrid(*[torch.arange(n, dtype=torch.float32) for n in shape], indexing="ij")
+    low, high = [float(v) for v in low], [float(v) for v in high]
+    side = torch.minimum(torch.minimum(x - low[0], high[0] - x), torch.minimum(y - low[1], high[1] - y))
+    return torch.stack([(d.clamp(0, reach) + 1) / (reach + 1) for d in (z - low[2], high[2] - z, side)])
+
+
+def model_inputs(scan_channels: list[np.ndarray], occupied_finest: np.ndarray, d_max: float) -> list[torch.Tensor]:
+    """Per level (5, x, y, z) float32: the level's two scan channels followed by its frame
+    channels, from the finest level's occupied voxels (levels coarse to fine)."""
+    low, high = scan_box(occupied_finest)
+    inputs = []
+    for level, channels in enumerate(scan_channels):
+        factor = 2 ** (len(scan_channels) - 1 - level)
+        scan = torch.from_numpy(np.asarray(channels, dtype=np.float32))
+        inputs.append(torch.cat([scan, frame_channels(scan.shape[-3:], low // factor, high // factor, d_max)]))
+    return inputs
+
+
 @dataclass
 class Sample:
-    inputs: list[torch.Tensor]  # per level (2, x, y, z) float32
+    inputs: list[torch.Tensor]  # per level (5, x, y, z) float32
     tdf: list[torch.Tensor]  # per level (1, x, y, z) float32
     classes: list[torch.Tensor]  # per level (x, y, z) int64
     record: str
@@ -38,23 +77,25 @@ def load_sample(folder: Path, encoding: str = "ftdf") -> Sample:
             channels = [tsdf / d_max, (tsdf > -d_max).astype(np.float32)]
         else:
             raise ValueError(f"unknown input encoding {encoding!r} (ftdf or tsdf)")
-        inputs.append(torch.from_numpy(np.stack(channels).astype(np.float32)))
+        inputs.append(np.stack(channels))
         tdfs.append(torch.from_numpy(arrays[f"target_tdf_{level}"][None].astype(np.float32)))
         classes.append(torch.from_numpy(arrays[f"target_class_{level}"].astype(np.int64)))
-    return Sample(inputs, tdfs, classes, metadata["id"])
+    finest = len(metadata["levels"]) - 1
+    return Sample(model_inputs(inputs, arrays[f"surface_{finest}"] >= 0.5, d_max), tdfs, classes, metadata["id"])
 
 
 class RecordDataset(torch.utils.data.Dataset):
     """The records of one split (train, val, test or all) of a dataset folder."""
 
-    def __init__(self, folder, split: str, encoding: str = "ftdf", augment: bool = False, yaw_deg: float = 5.0, seed: int = 0):
+    def __init__(self, folder, split: str, encoding: str = "ftdf", augment: bool = False, yaw_deg: float = 5.0,
+                 yaw_fraction: float = 0.25, seed: int = 0):
         self.folder = Path(folder)
         data = json.loads((self.folder / "dataset.json").read_text())
         self.d_max = data["d_max"]
         self.records = [r for r in data["records"] if split == "all" or r["split"] == split]
         if not self.records:
             raise ValueError(f"{folder}: no records in split {split!r}")
-        self.encoding, self.augment, self.yaw_deg = encoding, augment, yaw_deg
+        self.encoding, self.augment, self.yaw_deg, self.yaw_fraction = encoding, augment, yaw_deg, yaw_fraction
         self.rng = np.random.default_rng(seed)
 
     def __len__(self) -> int:
@@ -63,8 +104,10 @@ class RecordDataset(torch.utils.data.Dataset):
     def __getitem__(self, index) -> Sample:
         sample = load_sample(self.folder / self.records[index]["path"], self.encoding)
         if self.augment:
-            sample = augment(sample, int(self.rng.integers(4)), bool(self.rng.integers(2)),
-                             float(self.rng.uniform(-self.yaw_deg, self.yaw_deg)), self.d_max, self.encoding)
+            # the yaw resamples the grids and recomputes their distance fields (a few tenths of a
+            # second per room), so only a share of the samples get one
+            yaw = float(self.rng.uniform(-self.yaw_deg, self.yaw_deg)) if self.rng.random() < self.yaw_fraction else 0.0
+            sample = augment(sample, int(self.rng.integers(4)), bool(self.rng.integers(2)), yaw, self.d_max, self.encoding)
         return sample
 
 
@@ -83,7 +126,8 @@ def augment(sample: Sample, quarter_turns: int, flip: bool, yaw_deg: float, d_ma
         for level in range(len(inputs)):
             occupied = ndimage.rotate(inputs[level][0].numpy() >= 1.0 - 1e-6, yaw_deg, axes=(0, 1), reshape=False, order=0)
             field = ftdf(occupied, d_max)
-            inputs[level] = torch.from_numpy(np.stack([field / d_max, surface_channel(field, d_max)]).astype(np.float32))
+            inputs[level] = torch.cat([torch.from_numpy(np.stack([field / d_max, surface_channel(field, d_max)]).astype(np.float32)),
+                                       inputs[level][2:]])  # the frame channels are invariant
             turned = ndimage.rotate(classes[level].numpy(), yaw_deg, axes=(0, 1), reshape=False, order=0)
             classes[level] = torch.from_numpy(turned.astype(np.int64))
             tdfs[level] = torch.from_numpy(target_tdf(turned > 0, d_max)[None])
@@ -92,7 +136,7 @@ def augment(sample: Sample, quarter_turns: int, flip: bool, yaw_deg: float, d_ma
 
 @dataclass
 class Batch:
-    inputs: list[torch.Tensor]  # per level (n, 2, x, y, z)
+    inputs: list[torch.Tensor]  # per level (n, 5, x, y, z)
     tdf: list[torch.Tensor]  # per level (n, 1, x, y, z)
     classes: list[torch.Tensor]  # per level (n, x, y, z)
     mask: list[torch.Tensor]  # per level (n, x, y, z) bool: True inside the room's own grid

@@ -3,7 +3,6 @@
 from pathlib import Path
 
 import numpy as np
-import torch
 from tqdm import tqdm
 
 from dataset_tools.classes import CLASSES, class_colors
@@ -11,24 +10,26 @@ from dataset_tools.files import write_json, write_text
 from dataset_tools.record_pictures import top_view
 
 from . import checkpoints
-from .data import RecordDataset, pad_batch
+from .data import RecordDataset
+from .inference import DEFAULT_BUDGET, complete
 from .metrics import confusion, markdown, table_2
 
 
-def evaluate(data, checkpoint, split: str, out=None, json_path=None, pictures: int = 4, encoding: str = "ftdf") -> dict:
+def evaluate(data, checkpoint, split: str, out=None, json_path=None, pictures: int = 4, encoding: str = "ftdf",
+             budget: int = DEFAULT_BUDGET) -> dict:
+    """Every room of the split run whole (tiled when over `budget`), as `predict` runs it."""
     model, _ = checkpoints.load(checkpoint)
     model.eval()
     dataset = RecordDataset(data, split, encoding)
     matrix = np.zeros((len(CLASSES), len(CLASSES)), dtype=np.int64)
     out = Path(out) if out else None
-    with torch.inference_mode():
-        for index in tqdm(range(len(dataset)), desc=f"evaluating {split}", unit="room"):
-            batch = pad_batch([dataset[index]])
-            tdf, logits = model(batch.inputs)[-1]
-            predicted = logits.argmax(dim=1)
-            matrix += confusion(batch.classes[-1], predicted, batch.mask[-1])
-            if out is not None and index < pictures:
-                top_down_comparison(out / f"{batch.records[0]}.png", batch.classes[-1][0].numpy(), predicted[0].numpy(), batch.records[0])
+    for index in tqdm(range(len(dataset)), desc=f"evaluating {split}", unit="room"):
+        sample = dataset[index]
+        predicted = complete(model, sample.inputs, budget)[-1][1]
+        truth = sample.classes[-1].numpy()
+        matrix += confusion(truth, predicted)
+        if out is not None and index < pictures:
+            top_down_comparison(out / f"{sample.record}.png", truth, predicted, sample.record)
     results = table_2(matrix)
     results["split"], results["rooms"], results["confusion"] = split, len(dataset), matrix.tolist()
     if json_path:

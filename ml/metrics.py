@@ -7,15 +7,17 @@ grid count (padding is masked out before counting).
 """
 
 import numpy as np
-import torch
 
 from dataset_tools.classes import CLASSES, NUM_CLASSES
 
 
-def confusion(true: torch.Tensor, predicted: torch.Tensor, mask: torch.Tensor) -> np.ndarray:
-    """(classes, classes) counts, rows true class, columns predicted class, over `mask`."""
-    t, p = true[mask].long(), predicted[mask].long()
-    return torch.bincount(t * NUM_CLASSES + p, minlength=NUM_CLASSES ** 2).reshape(NUM_CLASSES, NUM_CLASSES).numpy()
+def confusion(true: np.ndarray, predicted: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+    """(classes, classes) counts, rows true class, columns predicted class, over `mask` (a
+    padded batch's room voxels; all voxels when None)."""
+    t, p = np.asarray(true, dtype=np.int64), np.asarray(predicted, dtype=np.int64)
+    if mask is not None:
+        t, p = t[np.asarray(mask)], p[np.asarray(mask)]
+    return np.bincount((t * NUM_CLASSES + p).ravel(), minlength=NUM_CLASSES ** 2).reshape(NUM_CLASSES, NUM_CLASSES)
 
 
 def _ratio(a, b) -> float:

@@ -11,26 +11,45 @@ weights and the same outputs, so the speed-up can be measured.
 from dataclasses import asdict, dataclass
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from .groups import GROUPS, assemble, pad_to_even, space_to_groups, split
 
-INPUT_CHANNELS = 2  # FTDF and surface channel (paper Eq. 1 and 3)
+INPUT_CHANNELS = 5  # FTDF and surface channel (paper Eq. 1 and 3), then 3 room-frame channels (ml.data)
 
 
 @dataclass
 class ModelConfig:
     levels: int = 3  # coarse to fine (paper: 19, 9, 5 cm)
     classes: int = 9  # the class table, 0 = empty
-    scan_channels: int = 32  # per-level scan encoder output width (4c of its blocks; paper Figure 5: 32 and 64)
-    scan_blocks: int = 3  # the scan encoder is shared by all 8 groups, so capacity goes here
-    group_channels: int = 8  # c of the group subnetwork's blocks (4c out)
+    scan_channels: int = 64  # per-level scan encoder output width (4c of its blocks; paper Figure 5: 32 and 64)
+    scan_blocks: int = 4  # the scan encoder is shared by all 8 groups, so capacity goes here
+    group_channels: int = 4  # c of the group subnetwork's blocks (4c out); they run 8 times per level
     prediction_channels: int = 8  # features of one group's prediction
     blocks_per_group: int = 1
     d_max: float = 3.0  # TDF truncation, voxels
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+
+class Pointwise(nn.Conv3d):
+    """A 1x1x1 convolution computed as one matrix product over the channels: PyTorch's CPU
+    conv3d takes its slow im2col path for 1x1x1 kernels, several times slower than this."""
+
+    def __init__(self, inputs: int, outputs: int, bias: bool = True):
+        super().__init__(inputs, outputs, 1, bias=bias)
+
+    def forward(self, x):
+        weight = self.weight.view(self.out_channels, self.in_channels)
+        if x.is_contiguous(memory_format=torch.channels_last_3d) and not x.is_contiguous():
+            # channels last (what oneDNN's 3x3x3 convolutions return): a product over the last axis
+            return F.linear(x.permute(0, 2, 3, 4, 1), weight, self.bias).permute(0, 4, 1, 2, 3)
+        n, c, *size = x.shape
+        flat = x.reshape(n, c, -1)
+        y = torch.matmul(weight, flat) if self.bias is None else torch.baddbmm(self.bias.view(1, -1, 1), weight.expand(n, -1, -1), flat)
+        return y.view(n, self.out_channels, *size)
 
 
 class Block(nn.Module):
@@ -40,11 +59,11 @@ class Block(nn.Module):
     def __init__(self, inputs: int, channels: int):
         super().__init__()
         self.body = nn.Sequential(
-            nn.Conv3d(inputs, channels, 1), nn.ReLU(inplace=True),
+            Pointwise(inputs, channels), nn.ReLU(inplace=True),
             nn.Conv3d(channels, channels, 3, padding=1), nn.ReLU(inplace=True),
-            nn.Conv3d(channels, 4 * channels, 1),
+            Pointwise(channels, 4 * channels),
         )
-        self.shortcut = nn.Identity() if inputs == 4 * channels else nn.Conv3d(inputs, 4 * channels, 1)
+        self.shortcut = nn.Identity() if inputs == 4 * channels else Pointwise(inputs, 4 * channels)
 
     def forward(self, x):
         return torch.relu(self.body(x) + self.shortcut(x))
@@ -63,10 +82,10 @@ class GroupHead(nn.Module):
         super().__init__()
         c = config.group_channels
         self.channels = c
-        self.body = nn.Sequential(nn.Conv3d(c, c, 3, padding=1), nn.ReLU(inplace=True), nn.Conv3d(c, 4 * c, 1))
+        self.body = nn.Sequential(nn.Conv3d(c, c, 3, padding=1), nn.ReLU(inplace=True), Pointwise(c, 4 * c))
         self.blocks = nn.Sequential(*[Block(4 * c, c) for _ in range(config.blocks_per_group - 1)])
-        self.tdf = nn.Conv3d(4 * c, 1, 1)
-        self.classes = nn.Conv3d(4 * c, config.classes, 1)
+        self.tdf = Pointwise(4 * c, 1)
+        self.classes = Pointwise(4 * c, config.classes)
 
     def forward(self, first_layer):
         """first_layer : (n, 5c, ...) pre-activations, the block's first conv then its shortcut."""
@@ -85,16 +104,16 @@ class Level(nn.Module):
         self.scan = nn.Sequential(Block(GROUPS * INPUT_CHANNELS, config.scan_channels // 4),
                                   *[Block(config.scan_channels, config.scan_channels // 4) for _ in range(config.scan_blocks - 1)])
         self.coarser = Block(GROUPS * prediction_inputs, config.scan_channels // 4) if has_coarser else None
-        self.predictions = nn.ModuleList(nn.Conv3d(prediction_inputs, config.prediction_channels, 1) for _ in range(GROUPS))
+        self.predictions = nn.ModuleList(Pointwise(prediction_inputs, config.prediction_channels) for _ in range(GROUPS))
         context = config.scan_channels * (2 if has_coarser else 1)
         first = 5 * config.group_channels  # a block's first conv (c) and shortcut (4c), per group
-        self.context_to_groups = nn.Conv3d(context, GROUPS * first, 1)  # all groups' context part at once
+        self.context_to_groups = Pointwise(context, GROUPS * first)  # all groups' context part at once
         self.previous_to_group = nn.ModuleList(
-            [nn.Identity()] + [nn.Conv3d(g * config.prediction_channels, first, 1, bias=False) for g in range(1, GROUPS)])
+            [nn.Identity()] + [Pointwise(g * config.prediction_channels, first, bias=False) for g in range(1, GROUPS)])
         self.groups = nn.ModuleList(GroupHead(config) for _ in range(GROUPS))
 
     def forward(self, scan, coarser=None, teacher=None, naive=False):
-        """scan : (n, 2, x, y, z) at this level (even sizes); coarser : (n, 1 + classes, x, y, z)
+        """scan : (n, 5, x, y, z) at this level (even sizes); coarser : (n, 1 + classes, x, y, z)
         the coarser level's prediction upsampled here; teacher : optional (n, 1 + classes, x, y, z)
         ground truth fed to later groups instead of predictions (teacher forcing).
         Returns TDF (n, 1, x, y, z) and class logits (n, classes, x, y, z)."""
@@ -109,8 +128,9 @@ class Level(nn.Module):
             tdf, classes = head(first)
             tdfs.append(tdf)
             logits.append(classes)
-            shown = truth[g] if truth is not None else self._as_prediction(tdf, classes)
-            previous.append(self.predictions[g](shown))  # computed once, reused by every later group
+            if g < GROUPS - 1:  # computed once, reused by every later group
+                shown = truth[g] if truth is not None else self._as_prediction(tdf, classes)
+                previous.append(self.predictions[g](shown))
         return assemble(tdfs), assemble(logits)
 
     def _context(self, scan, coarser):
@@ -157,7 +177,7 @@ class CompletionNetwork(nn.Module):
         self.levels = nn.ModuleList(Level(config, has_coarser=level > 0) for level in range(config.levels))
 
     def forward(self, scans: list[torch.Tensor], teachers=None, naive=False):
-        """scans : per level (n, 2, x_l, y_l, z_l), each level twice the previous one's size.
+        """scans : per level (n, 5, x_l, y_l, z_l), each level twice the previous one's size.
         Returns per level (tdf, class logits), cropped back to each scan's size."""
         outputs, coarser = [], None
         for level, (network, scan) in enumerate(zip(self.levels, scans)):

@@ -8,16 +8,16 @@ voxel centres of the finest level with their classes (PLY, opens in Blender) and
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from dataset_tools.dataset_export import ExportSettings
 from dataset_tools.files import atomic_path
-from dataset_tools.grids import GridSpec, ftdf, level_specs, occupancy, surface_channel
+from dataset_tools.grids import GridSpec, ftdf, occupancy, room_specs, surface_channel
 from dataset_tools.ply import read_point_cloud, write_point_cloud
 
 from . import checkpoints
-from .data import load_sample
+from .data import load_sample, model_inputs
 from .evaluate import top_down_comparison
+from .inference import DEFAULT_BUDGET, complete
 
 
 def read_points(path: Path) -> np.ndarray:
@@ -31,23 +31,23 @@ def read_points(path: Path) -> np.ndarray:
 
 
 def encode_points(points: np.ndarray, settings: ExportSettings = ExportSettings()):
-    """(inputs per level (2, x, y, z), specs): the export's encoding of a raw scan."""
+    """(inputs per level (5, x, y, z), specs): the export's encoding of a raw scan, with the
+    frame channels of the grid around its points."""
     if len(points) == 0:
         raise ValueError("the point cloud is empty")
-    pad = settings.voxel_sizes[-1]
-    specs = level_specs(points.min(axis=0) - pad, points.max(axis=0) + pad, settings.voxel_sizes, settings.memory_budget)
-    occupied = occupancy(points, specs[-1])
-    inputs = [None] * len(specs)
+    specs = room_specs(points.min(axis=0), points.max(axis=0), settings.voxel_sizes, settings.memory_budget)
+    finest = occupied = occupancy(points, specs[-1])
+    channels = [None] * len(specs)
     for level in reversed(range(len(specs))):
         if level < len(specs) - 1:
             nx, ny, nz = specs[level].shape
             occupied = occupied.reshape(nx, 2, ny, 2, nz, 2).any(axis=(1, 3, 5))
         field = ftdf(occupied, settings.d_max)
-        inputs[level] = torch.from_numpy(np.stack([field / settings.d_max, surface_channel(field, settings.d_max)]).astype(np.float32))
-    return inputs, specs
+        channels[level] = np.stack([field / settings.d_max, surface_channel(field, settings.d_max)])
+    return model_inputs(channels, finest, settings.d_max), specs
 
 
-def predict(source, checkpoint, out) -> dict:
+def predict(source, checkpoint, out, budget: int = DEFAULT_BUDGET) -> dict:
     source, out = Path(source), Path(out)
     model, _ = checkpoints.load(checkpoint)
     model.eval()
@@ -61,13 +61,12 @@ def predict(source, checkpoint, out) -> dict:
     else:
         inputs, specs = encode_points(read_points(source))
         name = source.stem
-    with torch.inference_mode():
-        outputs = model([x[None] for x in inputs])
+    outputs = complete(model, inputs, budget)
     out.mkdir(parents=True, exist_ok=True)
     arrays = {}
-    for level, ((tdf, logits), spec) in enumerate(zip(outputs, specs)):
-        arrays[f"class_{level}"] = logits[0].argmax(dim=0).numpy().astype(np.uint8)
-        arrays[f"tdf_{level}"] = tdf[0, 0].numpy()
+    for level, ((tdf, classes), spec) in enumerate(zip(outputs, specs)):
+        arrays[f"class_{level}"] = classes
+        arrays[f"tdf_{level}"] = tdf
         arrays[f"origin_{level}"] = np.asarray(spec.origin)
         arrays[f"voxel_size_{level}"] = np.asarray(spec.voxel_size)
     with atomic_path(out / f"{name}_prediction.npz") as temporary:

@@ -8,6 +8,7 @@ interrupted run resumes from `last.pt`; `log.csv` and `curves.png` follow the ru
 """
 
 import csv
+import math
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -27,7 +28,7 @@ from .model import CompletionNetwork, ModelConfig
 @dataclass
 class TrainConfig:
     steps: int = 2000
-    batch_size: int = 2
+    batch_size: int = 1  # whole rooms; a larger batch pads every room to the largest one
     learning_rate: float = 2e-3
     weight_decay: float = 1e-4
     val_every: int = 100
@@ -35,6 +36,7 @@ class TrainConfig:
     class_weights: list = field(default_factory=lambda: [0.3, 1.0, 1.0, 1.5, 2.0, 2.0, 1.0, 1.5, 1.0])  # empty counts less
     teacher_forcing: bool = False
     augment: bool = True
+    yaw_fraction: float = 0.25  # share of training samples also turned by a small random yaw
     preparation: str = "pad"  # or "crop"
     crop_size: tuple = (16, 16, 16)  # coarsest voxels per crop (3.2 m at 20 cm)
     encoding: str = "ftdf"  # or "tsdf" (the baseline's input)
@@ -71,7 +73,7 @@ def train(data, out, config: TrainConfig = TrainConfig(), model_config: ModelCon
     out.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
-    train_set = RecordDataset(data, "train", config.encoding, augment=config.augment, seed=config.seed)
+    train_set = RecordDataset(data, "train", config.encoding, augment=config.augment, yaw_fraction=config.yaw_fraction, seed=config.seed)
     try:
         val_set = RecordDataset(data, "val", config.encoding)
     except ValueError:
@@ -95,6 +97,8 @@ def train(data, out, config: TrainConfig = TrainConfig(), model_config: ModelCon
         bar = tqdm(total=config.steps, initial=step, desc="training", unit="step", disable=not progress)
         started = time.perf_counter()
         while step < config.steps:
+            for group in optimizer.param_groups:  # cosine decay to a tenth, a function of the step so resuming keeps it
+                group["lr"] = config.learning_rate * (0.55 + 0.45 * math.cos(math.pi * step / config.steps))
             batch = make_batch(train_set, rng.integers(0, len(train_set), config.batch_size), config, rng)
             outputs = model(batch.inputs, teachers=teachers_of(batch) if config.teacher_forcing else None)
             loss, l1, ce = hierarchy_loss(outputs, batch, weights, config.tdf_weight)

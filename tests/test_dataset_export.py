@@ -12,7 +12,8 @@ from dataset_tools.dataset_export import ExportError, ExportSettings, read_recor
 from dataset_tools.export_run import export
 from dataset_tools.export_sources import write_bundle
 from dataset_tools.scenes import RoomSource, SceneSource
-from dataset_tools.grids import GridSpec, GridTooLarge, ftdf, level_specs, priority_vote, projective_tsdf, surface_channel, target_tdf
+from dataset_tools.grids import (GridSpec, GridTooLarge, ftdf, level_specs, occupancy, priority_vote, projective_tsdf, room_specs,
+                                 surface_channel, target_tdf)
 from dataset_tools.house_files import write_house
 from dataset_tools.house_generator import generate_house
 from dataset_tools.mesh import LabeledMesh, box, concatenate
@@ -107,6 +108,19 @@ def test_grid_levels_are_aligned_and_the_budget_is_enforced():
         level_specs([0, 0, 0], [6, 5, 3], (0.2, 0.1, 0.05), 2**20)
     with pytest.raises(ValueError, match="halve"):
         level_specs([0, 0, 0], [1, 1, 1], (0.2, 0.15), 2**31)
+
+
+def test_room_grids_put_the_rooms_box_at_voxel_centres():
+    """A floor at z = 0 and walls on the box lie mid-voxel at every level's finest voxels, so
+    float rounding of scan points can't split one flat floor across two layers."""
+    specs = room_specs([0, 0, 0], [6.0, 5.0, 3.0], (0.2, 0.1, 0.05), 2**31)
+    finest = specs[-1]
+    for coordinate in (0.0, 6.0, 5.0, 3.0):
+        for axis in range(3):
+            offset = (coordinate - finest.origin[axis]) / finest.voxel_size
+            assert abs(offset % 1 - 0.5) < 1e-6
+    grid = occupancy(np.array([[1.0, 1.0, 1e-7], [1.0, 1.0, -1e-7], [1.0, 1.0, 0.0]]), finest)
+    assert len(np.argwhere(grid)) == 1  # the same voxel either side of the floor plane
 
 
 @pytest.fixture(scope="module")

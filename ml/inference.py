@@ -1,0 +1,64 @@
+"""Running the completion network on one room within a memory budget: whole when it fits,
+otherwise in overlapping tiles along x and y.
+
+The network is fully convolutional and its inputs carry the room-frame channels of the whole
+grid, so a tile with a margin around it sees nearly what the whole room shows it there; only
+its core is kept. Tiles run the whole hierarchy on aligned crops of every level. The exact
+receptive field of the hierarchy (group after group, level after level) spans several metres,
+so tiled results are close to, not bit-identical with, a whole-room pass; tests measure the
+agreement on a real room.
+"""
+
+import math
+
+import numpy as np
+import torch
+
+DEFAULT_BUDGET = 2 * 2**30  # bytes of working memory for one room's inference
+BYTES_PER_VOXEL = 600  # peak working memory per finest voxel (measured 490 B with the default model; bench.unrolled_vs_naive)
+MARGIN = 8  # coarsest voxels of context around every tile (1.6 m at 20 cm)
+
+
+class RoomTooLarge(ValueError):
+    """Not even the smallest tile of the room fits the memory budget."""
+
+
+def needed_bytes(finest_shape) -> int:
+    return int(np.prod(finest_shape)) * BYTES_PER_VOXEL
+
+
+def complete(model, inputs: list[torch.Tensor], budget: int = DEFAULT_BUDGET) -> list[tuple[np.ndarray, np.ndarray]]:
+    """inputs : per level (channels, x, y, z), coarse first. Returns per level (TDF (x, y, z)
+    float32, classes (x, y, z) uint8)."""
+    levels = len(inputs)
+    coarse = np.array(inputs[0].shape[-3:])
+    scale = 2 ** (levels - 1)
+    if needed_bytes(inputs[-1].shape[-3:]) <= budget:
+        return _run(model, inputs)
+    # the largest square core whose tile (core plus margins, full height) fits the budget
+    per_column = coarse[2] * scale ** 3 * BYTES_PER_VOXEL  # one coarse (x, y) column at full height, finest voxels
+    side = math.isqrt(max(0, budget // per_column))
+    core = side - 2 * MARGIN
+    if core < 1:
+        raise RoomTooLarge(
+            f"a room {coarse[2]} coarse voxels high needs {per_column * (2 * MARGIN + 1) ** 2 / 2**20:.0f} MB for its "
+            f"smallest tile, over the {budget / 2**20:.0f} MB budget; raise --memory-budget or use coarser voxels")
+    outputs = [(np.zeros(x.shape[-3:], np.float32), np.zeros(x.shape[-3:], np.uint8)) for x in inputs]
+    for x0 in range(0, coarse[0], core):
+        for y0 in range(0, coarse[1], core):
+            low = (max(0, x0 - MARGIN), max(0, y0 - MARGIN))
+            high = (min(coarse[0], x0 + core + MARGIN), min(coarse[1], y0 + core + MARGIN))
+            tile = _run(model, [x[:, low[0] * 2**l:high[0] * 2**l, low[1] * 2**l:high[1] * 2**l] for l, x in enumerate(inputs)])
+            for level, ((tdf, classes), (tile_tdf, tile_classes)) in enumerate(zip(outputs, tile)):
+                f = 2 ** level
+                keep = (slice(x0 * f, min(coarse[0], x0 + core) * f), slice(y0 * f, min(coarse[1], y0 + core) * f))
+                inner = (slice((x0 - low[0]) * f, (min(coarse[0], x0 + core) - low[0]) * f),
+                         slice((y0 - low[1]) * f, (min(coarse[1], y0 + core) - low[1]) * f))
+                tdf[keep], classes[keep] = tile_tdf[inner], tile_classes[inner]
+    return outputs
+
+
+def _run(model, inputs):
+    with torch.inference_mode():
+        outputs = model([x[None] for x in inputs])
+    return [(tdf[0, 0].numpy(), logits[0].argmax(dim=0).numpy().astype(np.uint8)) for tdf, logits in outputs]

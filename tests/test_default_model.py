@@ -1,0 +1,82 @@
+"""The shipped default completion model on a house it never saw: it loads safely, completes and
+labels a freshly exported room, `predict` uses it when no checkpoint is given, and tiled
+inference under a small memory budget agrees with the whole-room pass."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from dataset_tools.dataset_export import ExportSettings
+from dataset_tools.export_run import export
+from dataset_tools.house_files import write_house
+from dataset_tools.house_generator import generate_house
+from ml import checkpoints
+from ml.data import RecordDataset
+from ml.inference import RoomTooLarge, complete, needed_bytes
+from ml.metrics import confusion, table_2
+from ml.model import ModelConfig
+
+HELD_OUT_SEED = 6  # the demo's house; the default model trained on `build --seed 100`, whose house seeds are hashes
+
+
+@pytest.fixture(scope="module")
+def room(tmp_path_factory):
+    root = tmp_path_factory.mktemp("default_model")
+    write_house(generate_house(HELD_OUT_SEED, poses=150), root / "houses" / "house_0000", pictures=False)
+    export(root / "houses", root / "data", ExportSettings())
+    dataset = RecordDataset(root / "data", "all")
+    return root / "data", dataset
+
+
+def test_the_shipped_checkpoint_is_small_and_loads_with_weights_only():
+    path = checkpoints.DEFAULT_CHECKPOINT
+    assert path.stat().st_size <= 20 * 2**20
+    state = torch.load(path, map_location="cpu", weights_only=True)
+    assert state["config"] == ModelConfig().to_dict() and [c["name"] for c in state["classes"]][1] == "floor"
+    model, _ = checkpoints.load(path)
+    assert sum(p.numel() for p in model.parameters()) == sum(p.numel() for p in type(model)(ModelConfig()).parameters())
+
+
+def test_the_default_model_completes_a_house_it_never_saw(room):
+    _, dataset = room
+    model, _ = checkpoints.load(checkpoints.DEFAULT_CHECKPOINT)
+    model.eval()
+    matrix = sum(confusion(dataset[i].classes[-1].numpy(), complete(model, dataset[i].inputs)[-1][1]) for i in range(len(dataset)))
+    results = table_2(matrix)
+    scanned = sum(int((dataset[i].inputs[-1][1] >= 0.5).sum()) for i in range(len(dataset)))
+    # far beyond copying the scan: the scan itself covers well under half of the target
+    assert results["completion"]["iou"] >= 0.8, results
+    assert matrix[1:, 1:].sum() > 1.5 * scanned
+    for name in ("floor", "ceiling", "wall"):
+        assert results["class_iou"][name] >= 0.75, results
+
+
+def test_predict_uses_the_default_model_on_a_scan_ply(room, tmp_path):
+    data, dataset = room
+    scan = next((data / "records").iterdir()) / "scan.ply"
+    done = subprocess.run([sys.executable, "-m", "ml", "predict", str(scan), "--out", str(tmp_path)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    with np.load(tmp_path / "scan_prediction.npz", allow_pickle=False) as arrays:
+        finest = arrays["class_2"]
+    assert (finest == 1).sum() > 500 and (finest == 6).sum() > 500  # floor and walls completed
+    assert (tmp_path / "scan_prediction.png").stat().st_size > 0
+
+
+def test_tiles_agree_with_the_whole_room(room):
+    _, dataset = room
+    sample = max((dataset[i] for i in range(len(dataset))), key=lambda s: s.inputs[-1][0].numel())
+    model, _ = checkpoints.load(checkpoints.DEFAULT_CHECKPOINT)
+    model.eval()
+    whole = complete(model, sample.inputs)
+    budget = needed_bytes(sample.inputs[-1].shape[-3:]) // 3  # forces several tiles
+    tiled = complete(model, sample.inputs, budget)
+    for (tdf_a, classes_a), (tdf_b, classes_b) in zip(whole, tiled):
+        assert classes_a.shape == classes_b.shape
+        assert np.mean(classes_a == classes_b) >= 0.99
+    occupied = (whole[-1][1] > 0) | (tiled[-1][1] > 0)
+    assert np.mean(whole[-1][1][occupied] == tiled[-1][1][occupied]) >= 0.95
+    with pytest.raises(RoomTooLarge, match=r"needs \d+ MB for its smallest tile, over the 1 MB budget; raise --memory-budget"):
+        complete(model, sample.inputs, 2**20)
