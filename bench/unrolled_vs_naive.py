@@ -27,7 +27,7 @@ def measure(task: str, repeats: int = 2) -> tuple[float, float]:
     torch.set_num_threads(2)
     network = CompletionNetwork(ModelConfig())
     scans = [torch.rand(1, INPUT_CHANNELS, *size) for size in SIZES]
-    classes = [torch.randint(0, 9, size) for size in SIZES]
+    classes = [torch.randint(0, 9, (1, *size)) for size in SIZES]
     optimizer = torch.optim.AdamW(network.parameters())
     before, best = _peak_mb(), float("inf")
     for _ in range(repeats):

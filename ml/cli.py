@@ -27,6 +27,13 @@ def main(argv=None) -> int:
     command.add_argument("--crop", action="store_true", help="random crops instead of padding (ablation)")
     command.add_argument("--encoding", choices=["ftdf", "tsdf"], default="ftdf")
     command.add_argument("--seed", type=int, default=0)
+    command.add_argument("--class-weights", type=float, nargs=len(defaults.class_weights), default=defaults.class_weights,
+                         metavar="W", help="cross-entropy weight per class id 0 (empty) to 8 (default %(default)s)")
+    command.add_argument("--tdf-weight", type=float, default=defaults.tdf_weight, help="weight of the TDF's L1 loss")
+    widths = ModelConfig()
+    for name in ("scan_channels", "scan_blocks", "group_channels", "prediction_channels", "blocks_per_group"):
+        command.add_argument(f"--{name.replace('_', '-')}", type=int, default=getattr(widths, name),
+                             help=f"network width (default {getattr(widths, name)}; docs/model.md)")
     evaluation = sub.add_parser("evaluate", help="Table 2 metrics of a checkpoint on a dataset split")
     evaluation.add_argument("--data", required=True)
     evaluation.add_argument("--checkpoint", required=True)
@@ -77,9 +84,12 @@ def main(argv=None) -> int:
         return 0
     config = TrainConfig(steps=args.steps, batch_size=args.batch_size, learning_rate=args.learning_rate, val_every=args.val_every,
                          teacher_forcing=args.teacher_forcing, augment=not args.no_augment, yaw_fraction=args.yaw_fraction,
-                         preparation="crop" if args.crop else "pad", encoding=args.encoding, seed=args.seed)
+                         preparation="crop" if args.crop else "pad", encoding=args.encoding, seed=args.seed,
+                         class_weights=args.class_weights, tdf_weight=args.tdf_weight)
+    model_config = ModelConfig(scan_channels=args.scan_channels, scan_blocks=args.scan_blocks, group_channels=args.group_channels,
+                               prediction_channels=args.prediction_channels, blocks_per_group=args.blocks_per_group)
     try:
-        best = train(args.data, args.out, config, ModelConfig())
+        best = train(args.data, args.out, config, model_config)
     except (ValueError, FileNotFoundError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

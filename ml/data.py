@@ -92,6 +92,7 @@ class RecordDataset(torch.utils.data.Dataset):
         self.folder = Path(folder)
         data = json.loads((self.folder / "dataset.json").read_text())
         self.d_max = data["d_max"]
+        self.voxel_sizes = [level["voxel_size"] for level in data["levels"]]
         self.records = [r for r in data["records"] if split == "all" or r["split"] == split]
         if not self.records:
             raise ValueError(f"{folder}: no records in split {split!r}")

@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 DEFAULT_BUDGET = 2 * 2**30  # bytes of working memory for one room's inference
-BYTES_PER_VOXEL = 600  # peak working memory per finest voxel (measured 490 B with the default model; bench.unrolled_vs_naive)
+BYTES_PER_VOXEL = 600  # peak working memory per finest voxel (measured 443 B with the default model; bench.unrolled_vs_naive)
 MARGIN = 8  # coarsest voxels of context around every tile (1.6 m at 20 cm)
 
 

@@ -52,6 +52,20 @@ class Pointwise(nn.Conv3d):
         return y.view(n, self.out_channels, *size)
 
 
+class Cubic(nn.Conv3d):
+    """A 3x3x3 convolution (zero padding 1) that calls oneDNN directly on the CPU: for the group
+    heads' few channels PyTorch's dispatcher picks its slow im2col path, 7 x slower for the
+    same result (measured on 4 channels at 70 x 50 x 30)."""
+
+    def __init__(self, inputs: int, outputs: int):
+        super().__init__(inputs, outputs, 3, padding=1)
+
+    def forward(self, x):
+        if x.device.type == "cpu" and x.dtype == torch.float32 and torch.backends.mkldnn.is_available():
+            return torch.mkldnn_convolution(x, self.weight, self.bias, [1, 1, 1], [1, 1, 1], [1, 1, 1], 1)
+        return super().forward(x)
+
+
 class Block(nn.Module):
     """ScanComplete's building block: 1x1x1 conv, 3x3x3 conv, 1x1x1 conv to 4c channels, with a
     1x1x1 shortcut when the channel counts differ."""
@@ -60,7 +74,7 @@ class Block(nn.Module):
         super().__init__()
         self.body = nn.Sequential(
             Pointwise(inputs, channels), nn.ReLU(inplace=True),
-            nn.Conv3d(channels, channels, 3, padding=1), nn.ReLU(inplace=True),
+            Cubic(channels, channels), nn.ReLU(inplace=True),
             Pointwise(channels, 4 * channels),
         )
         self.shortcut = nn.Identity() if inputs == 4 * channels else Pointwise(inputs, 4 * channels)
@@ -82,7 +96,7 @@ class GroupHead(nn.Module):
         super().__init__()
         c = config.group_channels
         self.channels = c
-        self.body = nn.Sequential(nn.Conv3d(c, c, 3, padding=1), nn.ReLU(inplace=True), Pointwise(c, 4 * c))
+        self.body = nn.Sequential(Cubic(c, c), nn.ReLU(inplace=True), Pointwise(c, 4 * c))
         self.blocks = nn.Sequential(*[Block(4 * c, c) for _ in range(config.blocks_per_group - 1)])
         self.tdf = Pointwise(4 * c, 1)
         self.classes = Pointwise(4 * c, config.classes)

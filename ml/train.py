@@ -38,7 +38,7 @@ class TrainConfig:
     augment: bool = True
     yaw_fraction: float = 0.25  # share of training samples also turned by a small random yaw
     preparation: str = "pad"  # or "crop"
-    crop_size: tuple = (16, 16, 16)  # coarsest voxels per crop (3.2 m at 20 cm)
+    crop_metres: float = 3.2  # edge of the cubic crops (the paper's 3 m crops of its finer levels)
     encoding: str = "ftdf"  # or "tsdf" (the baseline's input)
     seed: int = 0
 
@@ -51,7 +51,10 @@ def teachers_of(batch):
 
 def make_batch(dataset, indices, config: TrainConfig, rng):
     samples = [dataset[i] for i in indices]
-    return crop_batch(samples, config.crop_size, rng) if config.preparation == "crop" else pad_batch(samples)
+    if config.preparation == "crop":
+        edge = max(1, round(config.crop_metres / dataset.voxel_sizes[0]))  # in the coarsest level's voxels
+        return crop_batch(samples, (edge, edge, edge), rng)
+    return pad_batch(samples)
 
 
 def evaluate_loss(model, dataset, config: TrainConfig, weights) -> float:

@@ -92,7 +92,7 @@ def test_a_short_training_run_lowers_the_loss_and_checkpoints_round_trip(dataset
 
 
 def test_teacher_forcing_and_crops_train_too(dataset, tmp_path):
-    config = TrainConfig(steps=3, batch_size=2, val_every=3, teacher_forcing=True, preparation="crop", crop_size=(4, 4, 4))
+    config = TrainConfig(steps=3, batch_size=2, val_every=3, teacher_forcing=True, preparation="crop", crop_metres=1.6)
     assert train(dataset, tmp_path / "forced", config, SMALL, progress=False).exists()
 
 
@@ -138,7 +138,7 @@ def test_predict_on_a_raw_point_cloud_and_on_a_record(dataset, tmp_path):
 def test_ablation_runs_every_variant_and_prints_the_papers_rows(dataset, tmp_path):
     from ml.ablate import VARIANTS, ablate
 
-    rows = ablate(dataset, tmp_path / "ablation", steps=2, split="all", base=TrainConfig(batch_size=1, crop_size=(4, 4, 4)),
+    rows = ablate(dataset, tmp_path / "ablation", steps=2, split="all", base=TrainConfig(batch_size=1, crop_metres=1.6),
                   model_config=SMALL, progress=False)
     assert [r["variant"] for r in rows] == [v[0] for v in VARIANTS]
     text = (tmp_path / "ablation" / "ablation.md").read_text()
