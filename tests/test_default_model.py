@@ -47,7 +47,7 @@ def test_the_default_model_completes_a_house_it_never_saw(room):
     matrix = sum(confusion(dataset[i].classes[-1].numpy(), complete(model, dataset[i].inputs)[-1][1]) for i in range(len(dataset)))
     results = table_2(matrix)
     scanned = sum(int((dataset[i].inputs[-1][1] >= 0.5).sum()) for i in range(len(dataset)))
-    # measured on this house: completion IoU 0.61, floor 0.74, ceiling 0.68, wall 0.55 (the
+    # measured on this house: completion IoU 0.61, floor 0.74, ceiling 0.69, wall 0.54 (the
     # issue's targets of 0.9 and 0.85 are not reached yet: docs/results.md)
     assert results["completion"]["iou"] >= 0.5, results
     assert matrix[1:, 1:].sum() > 1.5 * scanned  # it finds twice the occupied voxels the scan shows
@@ -74,7 +74,7 @@ def test_tiles_agree_with_the_whole_room(room):
     whole = complete(model, sample.inputs)
     budget = needed_bytes(sample.inputs[-1].shape[-3:]) // 3  # forces several tiles
     tiled = complete(model, sample.inputs, budget)
-    # measured: 98.1%, 99.6% and 99.8% of the voxels agree at 20, 10 and 5 cm
+    # measured: 98.3%, 99.6% and 99.8% of the voxels agree at 20, 10 and 5 cm
     for (_, classes_a), (_, classes_b), least in zip(whole, tiled, (0.97, 0.99, 0.99)):
         assert classes_a.shape == classes_b.shape
         assert np.mean(classes_a == classes_b) >= least
