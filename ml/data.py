@@ -124,14 +124,15 @@ def augment(sample: Sample, quarter_turns: int, flip: bool, yaw_deg: float, d_ma
     tdfs = [turn(t) for t in sample.tdf]
     classes = [turn(c) for c in sample.classes]
     if abs(yaw_deg) > 1e-6 and encoding == "ftdf":
+        channels = []
         for level in range(len(inputs)):
             occupied = ndimage.rotate(inputs[level][0].numpy() >= 1.0 - 1e-6, yaw_deg, axes=(0, 1), reshape=False, order=0)
             field = ftdf(occupied, d_max)
-            inputs[level] = torch.cat([torch.from_numpy(np.stack([field / d_max, surface_channel(field, d_max)]).astype(np.float32)),
-                                       inputs[level][2:]])  # the frame channels are invariant
+            channels.append(np.stack([field / d_max, surface_channel(field, d_max)]))
             turned = ndimage.rotate(classes[level].numpy(), yaw_deg, axes=(0, 1), reshape=False, order=0)
             classes[level] = torch.from_numpy(turned.astype(np.int64))
             tdfs[level] = torch.from_numpy(target_tdf(turned > 0, d_max)[None])
+        inputs = model_inputs(channels, occupied, d_max)  # the frame channels of the turned scan's box
     return Sample(inputs, tdfs, classes, sample.record)
 
 

@@ -11,7 +11,7 @@ from dataset_tools.export_run import export
 from dataset_tools.house_files import write_house
 from dataset_tools.house_generator import generate_house
 from ml import checkpoints
-from ml.data import RecordDataset, augment, pad_batch
+from ml.data import RecordDataset, augment, model_inputs, pad_batch
 from ml.losses import hierarchy_loss, level_loss
 from ml.model import ModelConfig
 from ml.train import TrainConfig, train
@@ -68,6 +68,9 @@ def test_augmentation_moves_inputs_and_targets_together(dataset, quarter_turns, 
         if quarter_turns % 2:
             assert moved.classes[level].shape[:2] == sample.classes[level].shape[:2][::-1]
     assert torch.equal(augment(sample, 0, False, 0.0, 3).classes[2], sample.classes[2])
+    # the room-frame channels are those of the moved scan's own bounding box
+    again = model_inputs([x[:2].numpy() for x in moved.inputs], moved.inputs[-1][1].numpy() >= 0.5, 3)
+    assert all(torch.allclose(a, b) for a, b in zip(again, moved.inputs))
 
 
 def test_a_short_training_run_lowers_the_loss_and_checkpoints_round_trip(dataset, tmp_path):
