@@ -2,7 +2,8 @@
 and the naive one (issue 5: at least 5 x faster, the unrolled one under 30 s on 2 CPU cores),
 then one training step's time and peak memory on the same room.
 
-Each measurement runs in a fresh process so its peak resident memory is its own.
+Each measurement runs in a fresh process so its peak resident memory is its own; inference
+is the best of 5 runs, the training step the best of 2.
 Run: .venv/bin/python -m bench.unrolled_vs_naive
 """
 
@@ -21,8 +22,9 @@ def _peak_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def measure(task: str, repeats: int = 2) -> tuple[float, float]:
-    """(best seconds, peak memory growth in MB) of `task` in this process."""
+def measure(task: str, repeats: int) -> tuple[float, float]:
+    """(best seconds, peak memory growth in MB) of `task` in this process; the best of several
+    runs, because single runs on the shared 2 cores vary by a third."""
     torch.manual_seed(0)
     torch.set_num_threads(2)
     network = CompletionNetwork(ModelConfig())
@@ -53,7 +55,7 @@ def main() -> None:
     results = {}
     for task in ("unrolled", "naive", "train step"):
         with context.Pool(1) as pool:
-            results[task] = pool.apply(measure, (task,))
+            results[task] = pool.apply(measure, (task, 2 if task == "train step" else 5))
     network = CompletionNetwork(ModelConfig())
     voxels = SIZES[-1][0] * SIZES[-1][1] * SIZES[-1][2]
     print(f"7 x 5 x 3 m room, levels {SIZES}, {sum(p.numel() for p in network.parameters())} parameters, 2 threads")

@@ -23,7 +23,7 @@ import numpy as np
 from . import __version__
 from .classes import CLASSES
 from .files import write_json
-from .grids import (ftdf, room_specs, priority_vote, projective_tsdf, sample_surface,
+from .grids import (priority_vote, projective_tsdf, room_specs, sample_surface, scan_fields,
                     surface_channel, target_tdf)
 from .mesh import LabeledMesh, face_normals_and_areas
 from .scanner import Scanner, ScannerModel
@@ -111,13 +111,9 @@ def build_record(scanner: Scanner, scene: SceneSource, room: RoomSource, index: 
     del results
     target_points, target_labels = sample_surface(triangles, labels, finest.voxel_size * settings.sample_spacing, seed)
     arrays = {}
-    scan_occupied = occupied
+    fields = scan_fields(occupied, len(specs), settings.d_max)
     for level in reversed(range(len(specs))):
-        spec = specs[level]
-        if level < len(specs) - 1:  # a coarse voxel is occupied when any of its 8 fine voxels is
-            nx, ny, nz = spec.shape
-            scan_occupied = scan_occupied.reshape(nx, 2, ny, 2, nz, 2).any(axis=(1, 3, 5))
-        field_ = ftdf(scan_occupied, settings.d_max)
+        spec, field_ = specs[level], fields[level]
         target_classes = priority_vote(target_points, target_labels, spec)
         arrays[f"ftdf_{level}"] = field_
         arrays[f"surface_{level}"] = surface_channel(field_, settings.d_max)

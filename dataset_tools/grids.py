@@ -49,6 +49,19 @@ class GridTooLarge(ValueError):
     """A room whose grids would not fit the memory budget."""
 
 
+def scan_fields(occupied: np.ndarray, levels: int, d_max: int) -> list[np.ndarray]:
+    """The FTDF of a scan at every level, coarse to fine, from its finest occupancy: a coarse
+    voxel is occupied when any of its 8 fine voxels is, so the levels agree exactly. The export
+    and `ml predict` both encode scans through this."""
+    fields = []
+    for level in range(levels):
+        if level:
+            nx, ny, nz = (np.array(occupied.shape) // 2).tolist()
+            occupied = occupied.reshape(nx, 2, ny, 2, nz, 2).any(axis=(1, 3, 5))
+        fields.append(ftdf(occupied, d_max))
+    return fields[::-1]
+
+
 def room_specs(low, high, voxel_sizes, memory_budget_bytes: float) -> list[GridSpec]:
     """The grids of a room (or a scan) spanning [low, high], with a margin of 1.5 finest voxels.
 

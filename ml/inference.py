@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 DEFAULT_BUDGET = 2 * 2**30  # bytes of working memory for one room's inference
-BYTES_PER_VOXEL = 600  # peak working memory per finest voxel (measured 443 B with the default model; bench.unrolled_vs_naive)
+BYTES_PER_VOXEL = 600  # peak working memory per finest voxel (measured about 500 B with the default model; bench.unrolled_vs_naive)
 MARGIN = 8  # coarsest voxels of context around every tile (1.6 m at 20 cm)
 
 
@@ -46,14 +46,14 @@ def complete(model, inputs: list[torch.Tensor], budget: int = DEFAULT_BUDGET) ->
     outputs = [(np.zeros(x.shape[-3:], np.float32), np.zeros(x.shape[-3:], np.uint8)) for x in inputs]
     for x0 in range(0, coarse[0], core):
         for y0 in range(0, coarse[1], core):
+            x1, y1 = min(coarse[0], x0 + core), min(coarse[1], y0 + core)  # the tile's core, coarse voxels
             low = (max(0, x0 - MARGIN), max(0, y0 - MARGIN))
-            high = (min(coarse[0], x0 + core + MARGIN), min(coarse[1], y0 + core + MARGIN))
+            high = (min(coarse[0], x1 + MARGIN), min(coarse[1], y1 + MARGIN))
             tile = _run(model, [x[:, low[0] * 2**l:high[0] * 2**l, low[1] * 2**l:high[1] * 2**l] for l, x in enumerate(inputs)])
             for level, ((tdf, classes), (tile_tdf, tile_classes)) in enumerate(zip(outputs, tile)):
                 f = 2 ** level
-                keep = (slice(x0 * f, min(coarse[0], x0 + core) * f), slice(y0 * f, min(coarse[1], y0 + core) * f))
-                inner = (slice((x0 - low[0]) * f, (min(coarse[0], x0 + core) - low[0]) * f),
-                         slice((y0 - low[1]) * f, (min(coarse[1], y0 + core) - low[1]) * f))
+                keep = (slice(x0 * f, x1 * f), slice(y0 * f, y1 * f))
+                inner = (slice((x0 - low[0]) * f, (x1 - low[0]) * f), slice((y0 - low[1]) * f, (y1 - low[1]) * f))
                 tdf[keep], classes[keep] = tile_tdf[inner], tile_classes[inner]
     return outputs
 

@@ -11,7 +11,6 @@ weights and the same outputs, so the speed-up can be measured.
 from dataclasses import asdict, dataclass
 
 import torch
-import torch.nn.functional as F
 from torch import nn
 
 from .groups import GROUPS, assemble, pad_to_even, space_to_groups, split
@@ -43,9 +42,6 @@ class Pointwise(nn.Conv3d):
 
     def forward(self, x):
         weight = self.weight.view(self.out_channels, self.in_channels)
-        if x.is_contiguous(memory_format=torch.channels_last_3d) and not x.is_contiguous():
-            # channels last (what oneDNN's 3x3x3 convolutions return): a product over the last axis
-            return F.linear(x.permute(0, 2, 3, 4, 1), weight, self.bias).permute(0, 4, 1, 2, 3)
         n, c, *size = x.shape
         flat = x.reshape(n, c, -1)
         y = torch.matmul(weight, flat) if self.bias is None else torch.baddbmm(self.bias.view(1, -1, 1), weight.expand(n, -1, -1), flat)
@@ -118,7 +114,8 @@ class Level(nn.Module):
         self.scan = nn.Sequential(Block(GROUPS * INPUT_CHANNELS, config.scan_channels // 4),
                                   *[Block(config.scan_channels, config.scan_channels // 4) for _ in range(config.scan_blocks - 1)])
         self.coarser = Block(GROUPS * prediction_inputs, config.scan_channels // 4) if has_coarser else None
-        self.predictions = nn.ModuleList(Pointwise(prediction_inputs, config.prediction_channels) for _ in range(GROUPS))
+        # groups 0..6 are seen by later groups; group 7's prediction feeds none
+        self.predictions = nn.ModuleList(Pointwise(prediction_inputs, config.prediction_channels) for _ in range(GROUPS - 1))
         context = config.scan_channels * (2 if has_coarser else 1)
         first = 5 * config.group_channels  # a block's first conv (c) and shortcut (4c), per group
         self.context_to_groups = Pointwise(context, GROUPS * first)  # all groups' context part at once

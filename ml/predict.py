@@ -11,7 +11,7 @@ import numpy as np
 
 from dataset_tools.dataset_export import ExportSettings
 from dataset_tools.files import atomic_path
-from dataset_tools.grids import GridSpec, ftdf, occupancy, room_specs, surface_channel
+from dataset_tools.grids import GridSpec, occupancy, room_specs, scan_fields, surface_channel
 from dataset_tools.ply import read_point_cloud, write_point_cloud
 
 from . import checkpoints
@@ -36,15 +36,10 @@ def encode_points(points: np.ndarray, settings: ExportSettings = ExportSettings(
     if len(points) == 0:
         raise ValueError("the point cloud is empty")
     specs = room_specs(points.min(axis=0), points.max(axis=0), settings.voxel_sizes, settings.memory_budget)
-    finest = occupied = occupancy(points, specs[-1])
-    channels = [None] * len(specs)
-    for level in reversed(range(len(specs))):
-        if level < len(specs) - 1:
-            nx, ny, nz = specs[level].shape
-            occupied = occupied.reshape(nx, 2, ny, 2, nz, 2).any(axis=(1, 3, 5))
-        field = ftdf(occupied, settings.d_max)
-        channels[level] = np.stack([field / settings.d_max, surface_channel(field, settings.d_max)])
-    return model_inputs(channels, finest, settings.d_max), specs
+    occupied = occupancy(points, specs[-1])
+    channels = [np.stack([field / settings.d_max, surface_channel(field, settings.d_max)])
+                for field in scan_fields(occupied, len(specs), settings.d_max)]
+    return model_inputs(channels, occupied, settings.d_max), specs
 
 
 def predict(source, checkpoint, out, budget: int = DEFAULT_BUDGET) -> dict:
