@@ -79,6 +79,46 @@ def read_labeled_mesh(path) -> LabeledMesh:
     return LabeledMesh(positions, faces["corners"].astype(np.int64), faces["semantic_class"])
 
 
+def write_polygon_mesh(path, vertices: np.ndarray, polygons: list[list[int]], labels: np.ndarray, comment: str = "") -> None:
+    """A mesh of n-gons with shared vertices and a `semantic_class` per face, atomically: a room
+    layout, whose walls stay one face each and whose faces stay joined when one moves."""
+    records = [np.concatenate([np.array([len(p)], "u1").view("u1"), np.asarray(p, "<i4").view("u1"),
+                               np.array([label], "<i4").view("u1")]) for p, label in zip(polygons, labels)]
+    _write_binary_ply(path, [
+        "comment permanent-structures polygon mesh: class ids per docs/formats.md",
+        *[f"comment {line}" for line in comment.splitlines() if line],
+        f"element vertex {len(vertices)}", "property float x", "property float y", "property float z",
+        f"element face {len(polygons)}", "property list uchar int vertex_indices", "property int semantic_class",
+    ], np.asarray(vertices, "<f4"), np.concatenate(records) if records else np.zeros(0, "u1"))
+
+
+def read_polygon_mesh(path) -> tuple[np.ndarray, list[list[int]], np.ndarray]:
+    """(vertices (v, 3), polygons, labels (f,)) of a file written by write_polygon_mesh."""
+    path = Path(path)
+    data, header, body_start = _read_header(path)
+    counts = {line.split()[1]: int(line.split()[2]) for line in header if line.startswith("element ")}
+    if "format binary_little_endian 1.0" not in header or "property int semantic_class" not in header:
+        raise PlyError(f"{path}: not a polygon mesh of ours (expected binary_little_endian with a face property "
+                       "'semantic_class'; write it with dataset_tools.ply.write_polygon_mesh)")
+    body = memoryview(data)[body_start:]
+    vertex_bytes = counts.get("vertex", 0) * 12
+    if len(body) < vertex_bytes:
+        raise PlyError(f"{path}: truncated: {len(body)} bytes of data, the vertices alone need {vertex_bytes}")
+    vertices = np.frombuffer(body, "<f4", counts["vertex"] * 3).reshape(-1, 3).astype(np.float64)
+    polygons, labels, at = [], [], vertex_bytes
+    for _ in range(counts.get("face", 0)):
+        size = body[at] if at < len(body) else 0
+        end = at + 1 + 4 * size + 4
+        if size < 3 or end > len(body):
+            raise PlyError(f"{path}: truncated or corrupt at face {len(polygons)}")
+        polygons.append(np.frombuffer(body, "<i4", size, offset=at + 1).tolist())
+        labels.append(int(np.frombuffer(body, "<i4", 1, offset=at + 1 + 4 * size)[0]))
+        at = end
+    if at != len(body) or any(max(p) >= len(vertices) or min(p) < 0 for p in polygons):
+        raise PlyError(f"{path}: corrupt: faces refer to missing vertices or data follows the last face")
+    return vertices, polygons, np.array(labels, dtype=np.int32)
+
+
 _POINT = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("semantic_class", "u1")])
 
 

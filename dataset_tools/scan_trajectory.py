@@ -1,14 +1,19 @@
 """Handheld-scanner trajectories: a person walking a loop through the room at 1.2 to 1.8 m,
-sweeping the walls, looking up and down a little, with hand jitter.
+sweeping the scanner over the walls and up and down from the floor to the ceiling, with hand jitter.
 
-`poses` and `coverage` (the fraction of the loop walked) make scans as complete or as partial
-as wanted; several trajectories per room come from several seeds.
+The poses are keyframes spread over the whole walk (a slow scanning walk of `SCAN_SPEED`), as a
+scanner's exported trajectory holds keyframes rather than every frame: 150 poses of a 12 m loop
+span 40 s and a dozen sweeps, not the first 5 s of it. `poses` and `coverage` (the fraction of
+the loop walked) make scans as complete or as partial as wanted; several trajectories per room
+come from several seeds.
 """
 
 import numpy as np
 
 from .camera import Intrinsics, Trajectory, look_rotation
 from .house_plan import StoreyPlan, ceiling_height, floor_rise, room_contains
+
+SCAN_SPEED = 0.3  # m/s: a person scanning walks slowly
 
 
 def free_points(storey: StoreyPlan, index: int, taken, rng, count: int = 400, wall_margin: float = 0.35) -> np.ndarray:
@@ -50,7 +55,8 @@ def walk_trajectory(storey: StoreyPlan, index: int, taken, rng, poses: int = 300
     path += rng.normal(0, 0.01, path.shape)  # hand jitter
     path = _onto_floor(storey, index, path, free)
     path = _onto_floor(storey, index, _smooth(path, 7, closed=coverage == 1), free)
-    t = np.arange(poses) / rate_hz
+    duration = max(coverage * lengths[-1] / SCAN_SPEED, poses / rate_hz)  # keyframes are never denser than frames
+    t = np.linspace(0, duration, poses)
     eye = rng.uniform(1.2, 1.8) + 0.08 * np.sin(2 * np.pi * t / rng.uniform(6, 12)) + rng.normal(0, 0.01, poses)
     rise = floor_rise(room, path[:, 0], path[:, 1])
     ceiling = ceiling_height(storey, room, path[:, 0], path[:, 1])
@@ -58,7 +64,7 @@ def walk_trajectory(storey: StoreyPlan, index: int, taken, rng, poses: int = 300
     z = storey.floor_z + rise + np.minimum(eye, ceiling - rise - 0.15)
     heading = np.arctan2(path[:, 1] - centre[1], path[:, 0] - centre[0])  # face the nearest walls
     yaw = heading + np.radians(40) * np.sin(2 * np.pi * t / rng.uniform(3, 6) + rng.uniform(0, 2 * np.pi))
-    pitch = np.radians(-8 + 22 * np.sin(2 * np.pi * t / rng.uniform(4, 9) + rng.uniform(0, 2 * np.pi)))
+    pitch = np.radians(-10 + 50 * np.sin(2 * np.pi * t / rng.uniform(4, 9) + rng.uniform(0, 2 * np.pi)))  # sweeps from the floor (-60) to the ceiling (+40)
     forward = np.stack([np.cos(pitch) * np.cos(yaw), np.cos(pitch) * np.sin(yaw), np.sin(pitch)], axis=1)
     matrices = np.tile(np.eye(4), (poses, 1, 1))
     matrices[:, :3, :3] = look_rotation(forward, rng.normal(0, np.radians(2), poses))

@@ -52,7 +52,34 @@ def main(argv=None) -> int:
     ablation.add_argument("--out", required=True)
     ablation.add_argument("--steps", type=int, default=300, help="training steps per variant (default 300)")
     ablation.add_argument("--split", choices=["train", "val", "test", "all"], default="val")
+    extraction = sub.add_parser("extract", help="planes and room layout from a prediction or a labeled point cloud")
+    extraction.add_argument("input", help="a *_prediction.npz of `predict`, or a point cloud (.ply with semantic_class, .xyz)")
+    extraction.add_argument("--out", required=True, help="folder for planes.json, layout.ply and planes.png")
+    extraction.add_argument("--no-semantics", action="store_true",
+                            help="ignore the labels: all points, labeled by geometry (the paper's Figure 14 without completion)")
+    scoring = sub.add_parser("score", help="completeness and correctness of layouts against the truth")
+    scoring.add_argument("layout", nargs="?", help="an extraction folder, its planes.json or its layout.ply")
+    scoring.add_argument("--truth", help="the room: a dataset record folder or its labeled mesh (.ply)")
+    scoring.add_argument("--data", help="instead: score every room of a dataset split through the whole chain")
+    scoring.add_argument("--split", choices=["train", "val", "test", "all"], default="test")
+    scoring.add_argument("--labels", choices=["raw", "predicted", "true"], default="predicted",
+                         help="where the labels come from: none (raw scan), the network, or the truth")
+    scoring.add_argument("--checkpoint", help="completion network for --labels predicted (default: the shipped model)")
+    scoring.add_argument("--out", help="folder for each room's extraction (with --data; default: a temporary one)")
+    scoring.add_argument("--json", help="write the figures here")
     args = parser.parse_args(argv)
+    if args.command == "extract":
+        from .extract import extract_file, summary
+
+        try:
+            document = extract_file(args.input, args.out, semantics=not args.no_semantics)
+        except ValueError as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 2
+        print(summary(document))
+        return 0 if document["layout"] else 1
+    if args.command == "score":
+        return _score(args, scoring)
     if args.command == "ablate":
         from .ablate import ablate, table
 
@@ -94,4 +121,30 @@ def main(argv=None) -> int:
         print(f"error: {error}", file=sys.stderr)
         return 2
     print(f"best checkpoint: {best}")
+    return 0
+
+
+def _score(args, parser) -> int:
+    import json
+    import tempfile
+
+    from dataset_tools.files import write_json
+
+    from .score import score_layout, score_split
+
+    if (args.data is None) == (args.layout is None) or (args.layout is not None and args.truth is None):
+        parser.error("give either LAYOUT --truth ROOM, or --data DIR")
+    try:
+        if args.data is None:
+            result = score_layout(args.layout, args.truth)
+            if args.json:
+                write_json(args.json, result)
+        else:
+            with tempfile.TemporaryDirectory(prefix="pstruct-score-") as scratch:
+                result = score_split(args.data, args.split, args.labels, args.out or scratch, args.checkpoint, args.json)
+    except (ValueError, FileNotFoundError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    shown = {k: v for k, v in result.items() if k != "rooms"}
+    print(json.dumps(shown, indent=1))
     return 0

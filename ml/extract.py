@@ -1,0 +1,218 @@
+"""`python -m ml extract`: permanent structures from a labeled grid or point cloud.
+
+Clutter (the class table's non-permanent classes) is removed, planes are detected on what is
+left, regularized and labeled by majority vote, and the room's layout is closed from them.
+Writes planes.json, layout.ply (the labeled watertight layout) and planes.png (docs/formats.md).
+"""
+
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.ndimage import binary_closing, binary_dilation, binary_fill_holes
+
+from dataset_tools.classes import BY_ID, CEILING, FLOOR, PERMANENT_IDS, SLANTED_CEILING, WINDOW
+from dataset_tools.files import write_json
+from dataset_tools.ply import PlyError, read_point_cloud, write_polygon_mesh
+
+from .layout import Layout, LayoutError, build_layout
+from .planes import Plane, PlaneSettings, extract_planes, orient_into_room
+
+PLANES_FORMAT = "permanent-structures/planes"
+VOXEL_SIZE = 0.05  # m: point clouds are voxelized at the dataset's finest level first
+
+
+class ExtractionError(ValueError):
+    """Input that extraction cannot use; the message says what and how to fix it."""
+
+
+@dataclass
+class Extraction:
+    planes: list[Plane]
+    points: np.ndarray  # (n, 3) voxel centres the planes were found on
+    voxel_size: float
+    layout: Layout | None
+    problem: str | None  # why there is no layout
+
+
+def read_labeled_voxels(path) -> tuple[np.ndarray, np.ndarray, float]:
+    """(voxel centres (n, 3), classes (n,), voxel size) of a prediction npz (its finest level)
+    or a point cloud PLY/XYZ (voxelized at VOXEL_SIZE, each voxel its points' majority class)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ExtractionError(f"{path}: no such file (give a *_prediction.npz from `ml predict` or a .ply point cloud)")
+    if path.suffix == ".npz":
+        try:
+            with np.load(path, allow_pickle=False) as arrays:
+                levels = sorted(int(k.split("_")[1]) for k in arrays.files if k.startswith("class_"))
+                if not levels:
+                    raise ExtractionError(f"{path}: no class_N arrays; not a prediction of `python -m ml predict`")
+                level = levels[-1]
+                classes = arrays[f"class_{level}"]
+                origin, voxel_size = arrays[f"origin_{level}"], float(arrays[f"voxel_size_{level}"])
+        except (zipfile.BadZipFile, OSError, EOFError, KeyError, ValueError) as error:
+            if isinstance(error, ExtractionError):
+                raise
+            raise ExtractionError(f"{path}: not a readable prediction npz ({error}); re-run `python -m ml predict`") from None
+        index = np.argwhere(classes > 0)
+        return origin + (index + 0.5) * voxel_size, classes[tuple(index.T)].astype(np.int64), voxel_size
+    try:
+        if path.suffix.lower() == ".ply":
+            points, classes = read_point_cloud(path)
+        else:
+            points = np.loadtxt(path, ndmin=2)[:, :3]
+            classes = np.zeros(len(points), np.uint8)
+    except (PlyError, ValueError) as error:
+        raise ExtractionError(f"{path}: {error}") from None
+    return *voxelize(points, classes.astype(np.int64), VOXEL_SIZE), VOXEL_SIZE
+
+
+def voxelize(points: np.ndarray, classes: np.ndarray, voxel_size: float) -> tuple[np.ndarray, np.ndarray]:
+    """One point per occupied voxel (its centre) with the majority class of its points."""
+    if len(points) == 0:
+        return np.zeros((0, 3)), np.zeros(0, np.int64)
+    cells = np.floor(points / voxel_size).astype(np.int64)
+    unique, inverse = np.unique(cells, axis=0, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    votes = np.zeros((len(unique), int(classes.max()) + 1), np.int64)
+    np.add.at(votes, (inverse, classes), 1)
+    return (unique + 0.5) * voxel_size, votes.argmax(axis=1)
+
+
+def floor_area(planes: list[Plane], points: np.ndarray, voxel_size: float):
+    """(m, 2) xy -> (m,) bool: where the room's floor is, from the floor and ceiling inliers seen
+    from above, closed over 0.3 m and with holes filled (furniture hides floor, not room)."""
+    horizontal = [p for p in planes if p.label in (FLOOR, CEILING, SLANTED_CEILING) and p.kind != "vertical"]
+    xy = points[np.concatenate([p.inliers for p in horizontal])][:, :2] if horizontal else points[:0, :2]
+    low = (xy.min(axis=0) if len(xy) else np.zeros(2)) - 1.0
+    cells = np.floor((xy - low) / voxel_size).astype(int)
+    raster = np.zeros(cells.max(axis=0) + 3 if len(cells) else (1, 1), bool)
+    raster[tuple(cells.T)] = True
+    reach = max(1, int(round(0.3 / voxel_size)))
+    disc = np.hypot(*np.mgrid[-reach:reach + 1, -reach:reach + 1]) <= reach
+    raster = binary_fill_holes(binary_closing(binary_dilation(raster), disc))
+
+    def inside(query: np.ndarray) -> np.ndarray:
+        index = np.floor((query - low) / voxel_size).astype(int)
+        valid = ((index >= 0) & (index < raster.shape)).all(axis=1)
+        result = np.zeros(len(query), bool)
+        result[valid] = raster[tuple(index[valid].T)]
+        return result
+
+    return inside
+
+
+def extract(points: np.ndarray, classes: np.ndarray | None, voxel_size: float,
+            settings: PlaneSettings = PlaneSettings()) -> Extraction:
+    """Planes and layout of one room. `classes` None: a raw scan, labeled by geometry."""
+    if classes is not None:
+        keep = np.isin(classes, PERMANENT_IDS)
+        points, classes = points[keep], classes[keep]
+    if len(points) < 10:
+        raise ExtractionError(f"only {len(points)} voxels of permanent structure (floor, ceiling, wall, window) "
+                              "to extract planes from; is this a prediction of a room?")
+    planes = extract_planes(points, classes, voxel_size, settings)
+    inside = floor_area(planes, points, voxel_size)
+    planes = orient_into_room(planes, points, inside)
+    try:
+        layout, problem = build_layout(planes, points, inside, voxel_size), None
+    except LayoutError as error:
+        layout, problem = None, str(error)
+    return Extraction(planes, points, voxel_size, layout, problem)
+
+
+def plane_record(plane: Plane, points: np.ndarray, voxel_size: float, number: int) -> dict:
+    """planes.json's entry of one plane: equation, label, inliers and boundary polygon."""
+    return {"id": number, "label": plane.label, "class": BY_ID[plane.label].name if plane.label in BY_ID else str(plane.label),
+            "kind": plane.kind, "normal": np.round(plane.normal, 6).tolist(), "offset": round(float(plane.offset), 6),
+            "inliers": int(len(plane.inliers)), "area": round(len(plane.inliers) * voxel_size**2, 4),
+            "boundary": boundary_polygon(plane, points[plane.inliers]).round(4).tolist()}
+
+
+def boundary_polygon(plane: Plane, inliers: np.ndarray) -> np.ndarray:
+    """(m, 3) the convex hull of the inliers projected onto the plane, counter-clockwise seen
+    from the side the normal points to."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    n = plane.normal
+    u = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+    u /= np.linalg.norm(u)
+    w = np.cross(n, u)
+    projected = inliers - np.outer(inliers @ n - plane.offset, n)
+    flat = projected @ np.column_stack([u, w])
+    try:
+        ring = ConvexHull(flat).vertices
+    except QhullError:  # all on a line
+        ring = [int(np.argmin(flat[:, 0])), int(np.argmax(flat[:, 0]))]
+    return projected[ring]
+
+
+def write_extraction(result: Extraction, out, source: str) -> dict:
+    """planes.json, layout.ply (when the planes close a room) and planes.png into `out`."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    planes = [plane_record(p, result.points, result.voxel_size, k) for k, p in enumerate(result.planes)]
+    layout_file = None
+    if result.layout is not None:
+        layout_file = "layout.ply"
+        write_polygon_mesh(out / layout_file, result.layout.vertices, result.layout.polygons, result.layout.labels,
+                           comment=f"layout of {source}")
+    elif (out / "layout.ply").exists():
+        (out / "layout.ply").unlink()  # a stale layout from an earlier run would contradict planes.json
+    document = {"format": PLANES_FORMAT, "version": 1, "source": source, "voxel_size": result.voxel_size,
+                "planes": planes, "layout": layout_file, "problem": result.problem}
+    write_json(out / "planes.json", document)
+    plot_planes(out / "planes.png", result, source)
+    return document
+
+
+def plot_planes(path: Path, result: Extraction, title: str) -> None:
+    """Top-down: the points in grey, each plane's boundary in its class colour, the layout's
+    outline in black."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from dataset_tools.files import atomic_path
+
+    figure, axis = plt.subplots(figsize=(7, 7))
+    axis.scatter(result.points[:, 0], result.points[:, 1], s=0.3, c="0.75", linewidths=0)
+    for plane in result.planes:
+        ring = boundary_polygon(plane, result.points[plane.inliers])
+        colour = BY_ID[plane.label].color if plane.label in BY_ID else (0, 0, 0)
+        closed = np.vstack([ring, ring[:1]])
+        axis.plot(closed[:, 0], closed[:, 1], color=colour, linewidth=2.5 if plane.kind == "vertical" else 1.0,
+                  alpha=0.5 if plane.label == WINDOW else 0.9)
+    if result.layout is not None:
+        v = result.layout.vertices
+        for polygon, label in zip(result.layout.polygons, result.layout.labels):
+            if label == FLOOR and np.ptp(v[polygon, 2]) < 1e-6:
+                ring = v[polygon + polygon[:1]]
+                axis.plot(ring[:, 0], ring[:, 1], color="black", linewidth=1.0, linestyle="--")
+    axis.set_aspect("equal")
+    axis.set_title(f"{title}: {len(result.planes)} planes" + ("" if result.layout is not None else f" ({result.problem})"),
+                   fontsize=8)
+    handles = [plt.Line2D([], [], color=BY_ID[c].color, label=BY_ID[c].name) for c in sorted({p.label for p in result.planes}) if c in BY_ID]
+    axis.legend(handles=handles, fontsize=7, loc="upper right")
+    with atomic_path(path.with_suffix(".png")) as temporary:
+        figure.savefig(temporary, dpi=110, format="png")
+    plt.close(figure)
+
+
+def extract_file(source, out, semantics: bool = True) -> dict:
+    """The `extract` command: read, extract, write; returns planes.json's content."""
+    points, classes, voxel_size = read_labeled_voxels(source)
+    result = extract(points, classes if semantics else None, voxel_size)
+    return write_extraction(result, out, str(source))
+
+
+def summary(document: dict) -> str:
+    kinds = {}
+    for plane in document["planes"]:
+        kinds[plane["class"]] = kinds.get(plane["class"], 0) + 1
+    found = ", ".join(f"{n} {name}" for name, n in sorted(kinds.items()))
+    return f"{len(document['planes'])} planes ({found}); " + (
+        f"layout written to {document['layout']}" if document["layout"] else f"no layout: {document['problem']}")
+

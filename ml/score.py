@@ -1,0 +1,243 @@
+"""`python -m ml score`: a layout against the truth, as the paper's section 4.3 measures it.
+
+Both the layout and the true room are voxelized as watertight solids (Figure 16): a voxel is
+inside where it lies above the room's floor and below its ceiling (rooms are 2.5D: floors and
+ceilings are what bound them from below and above, walls where both end). Completeness is
+TP / (TP + FN), correctness TP / (TP + FP). Plane precision and recall match extracted planes
+to the generator's true planes of the same class within PLANE_DEGREES and PLANE_METRES.
+"""
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from matplotlib.path import Path as PolygonPath
+
+from dataset_tools.classes import CEILING, FLOOR, SLANTED_CEILING, WALL
+from dataset_tools.house_generator import permanent_planes
+from dataset_tools.ply import PlyError, read_labeled_mesh, read_polygon_mesh
+
+SOLID_VOXEL = 0.02  # m: finer than the grids, so a plane off by a fraction of a 5 cm voxel counts
+PLANE_DEGREES = 5.0  # a match is at most this far apart in angle ...
+PLANE_METRES = 0.10  # ... and in offset (two voxels of the finest level)
+PLANE_MIN_AREA = 0.5  # m2: smaller true planes (reveals of openings, a step's riser) are not counted
+STRUCTURE = (FLOOR, CEILING, SLANTED_CEILING, WALL)  # the classes a layout is made of
+
+
+class ScoreError(ValueError):
+    """A layout or truth that cannot be scored; the message says which file and why."""
+
+
+@dataclass
+class Solid:
+    """A 2.5D room: faces as (m, 3) polygons with class ids; only floors and ceilings matter."""
+
+    polygons: list[np.ndarray]
+    labels: np.ndarray
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        every = np.concatenate(self.polygons)
+        return every.min(axis=0), every.max(axis=0)
+
+
+def heights(solid: Solid, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(floor, ceiling) heights over (m, 2) columns: the highest floor face under the column
+    and the lowest ceiling face above that floor; NaN where a column misses the room."""
+    floor = np.full(len(xy), -np.inf)
+    ceiling = np.full(len(xy), np.inf)
+    for wanted in ((FLOOR,), (CEILING, SLANTED_CEILING)):
+        for polygon, label in zip(solid.polygons, solid.labels):
+            if label not in wanted:
+                continue
+            normal = np.cross(polygon[1] - polygon[0], polygon[2] - polygon[0])
+            for k in range(3, len(polygon)):  # the largest corner cross product: robust to collinear corners
+                candidate = np.cross(polygon[k - 1] - polygon[0], polygon[k] - polygon[0])
+                if np.linalg.norm(candidate) > np.linalg.norm(normal):
+                    normal = candidate
+            if abs(normal[2]) < 1e-6 * max(np.linalg.norm(normal), 1e-12):
+                continue  # vertical: a riser or a cheek bounds nothing from above or below
+            low, high = polygon[:, :2].min(axis=0), polygon[:, :2].max(axis=0)
+            near = np.flatnonzero(((xy >= low) & (xy <= high)).all(axis=1))
+            if len(near) == 0:
+                continue
+            hit = near[PolygonPath(polygon[:, :2]).contains_points(xy[near])]
+            z = polygon[0, 2] - ((xy[hit] - polygon[0, :2]) @ normal[:2]) / normal[2]
+            if label == FLOOR:
+                floor[hit] = np.maximum(floor[hit], z)
+            else:
+                above = z > floor[hit] + 1e-6
+                ceiling[hit[above]] = np.minimum(ceiling[hit[above]], z[above])
+    missing = ~np.isfinite(floor) | ~np.isfinite(ceiling)
+    floor[missing], ceiling[missing] = np.nan, np.nan
+    return floor, ceiling
+
+
+def voxelize(solid: Solid, low: np.ndarray, shape, voxel: float = SOLID_VOXEL) -> np.ndarray:
+    """(x, y, z) bool grid from `low` of the voxels whose centres lie inside the solid."""
+    gx, gy = np.meshgrid(low[0] + (np.arange(shape[0]) + 0.5) * voxel, low[1] + (np.arange(shape[1]) + 0.5) * voxel, indexing="ij")
+    floor, ceiling = heights(solid, np.column_stack([gx.ravel(), gy.ravel()]))
+    z = low[2] + (np.arange(shape[2]) + 0.5) * voxel
+    with np.errstate(invalid="ignore"):
+        inside = (z[None, :] > floor[:, None]) & (z[None, :] < ceiling[:, None])
+    return inside.reshape(*shape[:2], shape[2])
+
+
+def completeness_correctness(layout: Solid, truth: Solid, voxel: float = SOLID_VOXEL) -> dict:
+    """The paper's completeness TP/(TP+FN) and correctness TP/(TP+FP) on voxelized solids."""
+    low = np.minimum(layout.bounds[0], truth.bounds[0]) - voxel
+    high = np.maximum(layout.bounds[1], truth.bounds[1]) + voxel
+    shape = tuple(np.ceil((high - low) / voxel).astype(int))
+    found, true = voxelize(layout, low, shape, voxel), voxelize(truth, low, shape, voxel)
+    tp, fp, fn = int((found & true).sum()), int((found & ~true).sum()), int((~found & true).sum())
+    return {"completeness": tp / max(tp + fn, 1), "correctness": tp / max(tp + fp, 1),
+            "true_positives": tp, "false_positives": fp, "false_negatives": fn}
+
+
+def plane_matches(found: list[dict], truth: list[dict]) -> dict:
+    """Plane precision and recall: a found plane matches a true one of the same class within
+    PLANE_DEGREES and PLANE_METRES; both sides count structure planes of PLANE_MIN_AREA or more."""
+    def usable(planes):
+        return [p for p in planes if p["label"] in STRUCTURE and p["area"] >= PLANE_MIN_AREA]
+
+    found, truth = usable(found), usable(truth)
+    cos = np.cos(np.radians(PLANE_DEGREES))
+
+    def same(a, b):
+        dot = float(np.dot(a["normal"], b["normal"]))
+        return a["label"] == b["label"] and abs(dot) >= cos and abs(a["offset"] - np.sign(dot) * b["offset"]) <= PLANE_METRES
+
+    matched_found = sum(any(same(f, t) for t in truth) for f in found)
+    matched_true = sum(any(same(t, f) for f in found) for t in truth)
+    return {"plane_precision": matched_found / max(len(found), 1), "plane_recall": matched_true / max(len(truth), 1),
+            "planes_found": len(found), "planes_true": len(truth)}
+
+
+def read_layout(path) -> Solid:
+    """The layout of an extraction: layout.ply, or the folder / planes.json beside it."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / "layout.ply"
+    elif path.suffix == ".json":
+        document = _read_json(path)
+        if not document.get("layout"):
+            raise ScoreError(f"{path}: the extraction has no layout ({document.get('problem')}); nothing to score")
+        path = path.parent / document["layout"]
+    if not path.is_file():
+        raise ScoreError(f"{path}: no such layout; run `python -m ml extract` first")
+    try:
+        vertices, polygons, labels = read_polygon_mesh(path)
+    except PlyError as error:
+        raise ScoreError(str(error)) from None
+    return Solid([vertices[p] for p in polygons], labels)
+
+
+def _read_json(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as error:
+        raise ScoreError(f"{path}: not readable JSON ({error})") from None
+
+
+def read_truth(path) -> tuple[Solid, list[dict]]:
+    """(solid, true planes) of a room: a record folder (its house's room, found through the
+    record's provenance or beside the dataset), or a labeled room mesh (.ply)."""
+    path = Path(path)
+    if path.is_dir():
+        record = _read_json(path / "record.json")
+        candidates = [Path(record.get("provenance", {}).get("source", "")), path.parent.parent / "houses" / record["house_id"]]
+        house = next((c for c in candidates if (c / "house.json").is_file()), None)
+        if house is None:
+            raise ScoreError(f"{path}: its house ({candidates[0]}) is gone; give the room's labeled mesh (.ply) instead")
+        room = next((r for r in _read_json(house / "house.json")["rooms"] if r["room_id"] == record["room_id"]), None)
+        if room is None:
+            raise ScoreError(f"{house}/house.json has no room {record['room_id']}")
+        path = house / room["mesh"]
+    try:
+        mesh = read_labeled_mesh(path)
+    except (PlyError, OSError) as error:
+        raise ScoreError(f"{path}: {error}") from None
+    return Solid(list(mesh.triangles), mesh.labels), permanent_planes(mesh)
+
+
+def score_layout(layout_path, truth_path) -> dict:
+    """The `score LAYOUT --truth ROOM` command's figures."""
+    layout = read_layout(layout_path)
+    truth, true_planes = read_truth(truth_path)
+    result = completeness_correctness(layout, truth)
+    planes_file = Path(layout_path)
+    planes_file = planes_file / "planes.json" if planes_file.is_dir() else planes_file.parent / "planes.json"
+    if planes_file.is_file():
+        result.update(plane_matches(_read_json(planes_file)["planes"], true_planes))
+    return result
+
+
+
+LABEL_SOURCES = ("raw", "predicted", "true")
+
+
+def score_split(data, split: str, labels: str, out, checkpoint=None, json_path=None) -> dict:
+    """The whole chain over every room of a split: labels from the raw scan (geometry only),
+    the network's prediction or the truth; extract; score. Writes each room's extraction under
+    `out`; a room whose planes do not close scores 0 and says why."""
+    from tqdm import tqdm
+
+    from dataset_tools.dataset_export import read_record
+    from dataset_tools.files import write_json
+
+    from .extract import extract, write_extraction
+
+    if labels not in LABEL_SOURCES:
+        raise ScoreError(f"--labels must be one of {', '.join(LABEL_SOURCES)}, not {labels!r}")
+    data, out = Path(data), Path(out)
+    records = [r for r in _read_json(data / "dataset.json")["records"] if split == "all" or r["split"] == split]
+    if not records:
+        raise ScoreError(f"{data}: no records in split {split!r}")
+    model = None
+    if labels == "predicted":
+        from . import checkpoints
+        from .checkpoints import DEFAULT_CHECKPOINT
+
+        model, _ = checkpoints.load(checkpoint or DEFAULT_CHECKPOINT)
+        model.eval()
+    rooms = []
+    for entry in tqdm(records, desc=f"scoring {split} ({labels} labels)", unit="room"):
+        folder = data / entry["path"]
+        metadata, arrays = read_record(folder)
+        level = len(metadata["levels"]) - 1
+        spec = metadata["levels"][level]
+        if labels == "true":
+            grid = arrays[f"target_class_{level}"]
+        elif labels == "raw":
+            grid = (arrays[f"surface_{level}"] > 0.5).astype(np.uint8)
+        else:
+            from .data import load_sample
+            from .inference import complete
+
+            grid = complete(model, load_sample(folder).inputs)[-1][1]
+        index = np.argwhere(grid > 0)
+        points = np.asarray(spec["origin"]) + (index + 0.5) * spec["voxel_size"]
+        classes = None if labels == "raw" else grid[tuple(index.T)].astype(np.int64)
+        room = {"record": entry["id"]}
+        try:
+            result = extract(points, classes, spec["voxel_size"])
+        except ValueError as error:
+            result, room["problem"] = None, str(error)
+        if result is not None:
+            write_extraction(result, out / entry["id"], str(folder))
+            if result.layout is None:
+                room["problem"] = result.problem
+        if "problem" in room:
+            room.update(completeness=0.0, correctness=0.0)
+        else:
+            room.update(score_layout(out / entry["id"], folder))
+        rooms.append(room)
+    summary = {"completeness": float(np.mean([r["completeness"] for r in rooms])),
+               "correctness": float(np.mean([r["correctness"] for r in rooms])),
+               "plane_precision": float(np.mean([r.get("plane_precision", 0.0) for r in rooms])),
+               "plane_recall": float(np.mean([r.get("plane_recall", 0.0) for r in rooms])),
+               "labels": labels, "split": split, "rooms": rooms}
+    if json_path:
+        write_json(json_path, summary)
+    return summary
