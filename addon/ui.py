@@ -110,12 +110,28 @@ MENUS = ("VIEW3D_MT_object", "VIEW3D_MT_edit_mesh_faces")
 CLASSES_TO_REGISTER = (PSTRUCT_UL_classes, PSTRUCT_PT_palette, PSTRUCT_MT_class_pie, PSTRUCT_MT_class_menu)
 
 
+def _draw_import(self, context):
+    self.layout.operator("pstruct.import_prediction", text="Labeled Prediction (.npz, .ply)")
+    self.layout.operator("pstruct.import_structures", text="Permanent Structures (planes.json)")
+
+
+def _draw_export(self, context):
+    self.layout.operator("pstruct.export_structures", text="Permanent Structures (planes.json)")
+
+
+FILE_MENUS = (("TOPBAR_MT_file_import", _draw_import), ("TOPBAR_MT_file_export", _draw_export))
+
+
 def register_menus():
     for name in MENUS:
         getattr(bpy.types, name).append(_draw_menu_entry)
+    for name, draw in FILE_MENUS:
+        getattr(bpy.types, name).append(draw)
 
 
 def unregister_menus():
+    for name, draw in FILE_MENUS:
+        getattr(bpy.types, name).remove(draw)
     for name in MENUS:
         getattr(bpy.types, name).remove(_draw_menu_entry)
 

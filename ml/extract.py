@@ -5,7 +5,6 @@ left, regularized and labeled by majority vote, and the room's layout is closed 
 Writes planes.json, layout.ply (the labeled watertight layout) and planes.png (docs/formats.md).
 """
 
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -13,13 +12,13 @@ import numpy as np
 from scipy.ndimage import binary_closing, binary_dilation, binary_fill_holes
 
 from dataset_tools.classes import BY_ID, CEILING, FLOOR, PERMANENT_IDS, SLANTED_CEILING, WINDOW
-from dataset_tools.files import write_json
+from dataset_tools.predictions import PredictionError, read_prediction
 from dataset_tools.ply import PlyError, read_point_cloud, write_polygon_mesh
+from dataset_tools.structures import class_name, write_planes_json
 
 from .layout import Layout, LayoutError, build_layout
 from .planes import Plane, PlaneSettings, extract_planes, orient_into_room
 
-PLANES_FORMAT = "permanent-structures/planes"
 VOXEL_SIZE = 0.05  # m: point clouds are voxelized at the dataset's finest level first
 
 
@@ -44,19 +43,9 @@ def read_labeled_voxels(path) -> tuple[np.ndarray, np.ndarray, float]:
         raise ExtractionError(f"{path}: no such file (give a *_prediction.npz from `ml predict` or a .ply point cloud)")
     if path.suffix == ".npz":
         try:
-            with np.load(path, allow_pickle=False) as arrays:
-                levels = sorted(int(k.split("_")[1]) for k in arrays.files if k.startswith("class_"))
-                if not levels:
-                    raise ExtractionError(f"{path}: no class_N arrays; not a prediction of `python -m ml predict`")
-                level = levels[-1]
-                classes = arrays[f"class_{level}"]
-                origin, voxel_size = arrays[f"origin_{level}"], float(arrays[f"voxel_size_{level}"])
-        except (zipfile.BadZipFile, OSError, EOFError, KeyError, ValueError) as error:
-            if isinstance(error, ExtractionError):
-                raise
-            raise ExtractionError(f"{path}: not a readable prediction npz ({error}); re-run `python -m ml predict`") from None
-        index = np.argwhere(classes > 0)
-        return origin + (index + 0.5) * voxel_size, classes[tuple(index.T)].astype(np.int64), voxel_size
+            return read_prediction(path)
+        except PredictionError as error:
+            raise ExtractionError(str(error)) from None
     try:
         if path.suffix.lower() == ".ply":
             points, classes = read_point_cloud(path)
@@ -87,7 +76,7 @@ def floor_area(planes: list[Plane], points: np.ndarray, voxel_size: float):
     xy = points[np.concatenate([p.inliers for p in horizontal])][:, :2] if horizontal else points[:0, :2]
     low = (xy.min(axis=0) if len(xy) else np.zeros(2)) - 1.0
     cells = np.floor((xy - low) / voxel_size).astype(int)
-    raster = np.zeros(cells.max(axis=0) + 3 if len(cells) else (1, 1), bool)
+    raster = np.zeros(cells.max(axis=0) + int(2.0 / voxel_size) if len(cells) else (1, 1), bool)  # 1 m free all round
     raster[tuple(cells.T)] = True
     reach = max(1, int(round(0.3 / voxel_size)))
     disc = np.hypot(*np.mgrid[-reach:reach + 1, -reach:reach + 1]) <= reach
@@ -124,7 +113,7 @@ def extract(points: np.ndarray, classes: np.ndarray | None, voxel_size: float,
 
 def plane_record(plane: Plane, points: np.ndarray, voxel_size: float, number: int) -> dict:
     """planes.json's entry of one plane: equation, label, inliers and boundary polygon."""
-    return {"id": number, "label": plane.label, "class": BY_ID[plane.label].name if plane.label in BY_ID else str(plane.label),
+    return {"id": number, "label": plane.label, "class": class_name(plane.label),
             "kind": plane.kind, "normal": np.round(plane.normal, 6).tolist(), "offset": round(float(plane.offset), 6),
             "inliers": int(len(plane.inliers)), "area": round(len(plane.inliers) * voxel_size**2, 4),
             "boundary": boundary_polygon(plane, points[plane.inliers]).round(4).tolist()}
@@ -160,9 +149,8 @@ def write_extraction(result: Extraction, out, source: str) -> dict:
                            comment=f"layout of {source}")
     elif (out / "layout.ply").exists():
         (out / "layout.ply").unlink()  # a stale layout from an earlier run would contradict planes.json
-    document = {"format": PLANES_FORMAT, "version": 1, "source": source, "voxel_size": result.voxel_size,
-                "planes": planes, "layout": layout_file, "problem": result.problem}
-    write_json(out / "planes.json", document)
+    bounds = (result.points.min(axis=0) - result.voxel_size / 2, result.points.max(axis=0) + result.voxel_size / 2)
+    document = write_planes_json(out / "planes.json", planes, source, result.voxel_size, bounds, layout_file, result.problem)
     plot_planes(out / "planes.png", result, source)
     return document
 

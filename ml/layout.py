@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dataset_tools.classes import BY_ID, CEILING, FLOOR, SLANTED_CEILING, WALL
+from dataset_tools.classes import CEILING, FLOOR, SLANTED_CEILING, WALL
 
 from .planes import Plane, dominant_direction
 
@@ -317,6 +317,3 @@ def _boundary_loop(polygons):
         v = following[v]
     return loop if len(loop) == len(outer) else None
 
-
-def class_name(label: int) -> str:
-    return BY_ID[label].name if label in BY_ID else f"class {label}"

@@ -13,6 +13,7 @@ from scipy.ndimage import binary_erosion
 from scipy.spatial import cKDTree
 
 from dataset_tools.classes import CEILING, FLOOR, SLANTED_CEILING, UNLABELED, WALL
+from dataset_tools.structures import plane_kind
 
 UP = np.array([0.0, 0.0, 1.0])
 
@@ -45,9 +46,8 @@ class Plane:
 
     @property
     def kind(self) -> str:
-        """horizontal, vertical or slanted, from the normal after regularization."""
-        z = abs(self.normal[2])
-        return "horizontal" if z > 1 - 1e-9 else "vertical" if z < 1e-9 else "slanted"
+        """horizontal, vertical or slanted (exact after regularization)."""
+        return plane_kind(self.normal)
 
 
 def estimate_normals(points: np.ndarray, neighbours: int) -> np.ndarray:

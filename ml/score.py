@@ -17,6 +17,7 @@ from matplotlib.path import Path as PolygonPath
 from dataset_tools.classes import CEILING, FLOOR, SLANTED_CEILING, WALL
 from dataset_tools.house_generator import permanent_planes
 from dataset_tools.ply import PlyError, read_labeled_mesh, read_polygon_mesh
+from dataset_tools.structures import StructuresError, read_planes_json
 
 SOLID_VOXEL = 0.02  # m: finer than the grids, so a plane off by a fraction of a 5 cm voxel counts
 PLANE_DEGREES = 5.0  # a match is at most this far apart in angle ...
@@ -120,7 +121,10 @@ def read_layout(path) -> Solid:
     if path.is_dir():
         path = path / "layout.ply"
     elif path.suffix == ".json":
-        document = _read_json(path)
+        try:
+            document = read_planes_json(path)
+        except StructuresError as error:
+            raise ScoreError(str(error)) from None
         if not document.get("layout"):
             raise ScoreError(f"{path}: the extraction has no layout ({document.get('problem')}); nothing to score")
         path = path.parent / document["layout"]
@@ -169,7 +173,10 @@ def score_layout(layout_path, truth_path) -> dict:
     planes_file = Path(layout_path)
     planes_file = planes_file / "planes.json" if planes_file.is_dir() else planes_file.parent / "planes.json"
     if planes_file.is_file():
-        result.update(plane_matches(_read_json(planes_file)["planes"], true_planes))
+        try:
+            result.update(plane_matches(read_planes_json(planes_file)["planes"], true_planes))
+        except StructuresError as error:
+            raise ScoreError(str(error)) from None
     return result
 
 

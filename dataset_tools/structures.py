@@ -1,0 +1,109 @@
+"""planes.json, the extracted (or artist-corrected) permanent structures of a room: reading it
+with every check done before anything is used, writing it, and planes from mesh faces.
+
+numpy only, so the Blender add-on imports and exports structures with the same code that
+`python -m ml extract` writes them with. The format is in docs/formats.md.
+"""
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .classes import BY_ID
+from .files import write_json
+
+PLANES_FORMAT = "permanent-structures/planes"
+PLANES_VERSION = 1
+OUTSIDE_TOLERANCE = 0.5  # m a plane's boundary may stray outside the grid's box
+
+
+class StructuresError(ValueError):
+    """A planes.json (or its layout) that cannot be used; the message says what and where."""
+
+
+def class_name(label: int) -> str:
+    return BY_ID[label].name if label in BY_ID else f"class {label}"
+
+
+def plane_kind(normal) -> str:
+    z = abs(float(normal[2]))
+    return "horizontal" if z > 1 - 1e-6 else "vertical" if z < 1e-6 else "slanted"
+
+
+def write_planes_json(path, planes: list[dict], source: str, voxel_size: float | None, bounds, layout: str | None,
+                      problem: str | None) -> dict:
+    """Write planes.json atomically; `bounds` is the grid's (low, high) corners, or None."""
+    document = {"format": PLANES_FORMAT, "version": PLANES_VERSION, "source": source, "voxel_size": voxel_size,
+                "bounds": None if bounds is None else {"low": [round(float(v), 6) for v in bounds[0]],
+                                                       "high": [round(float(v), 6) for v in bounds[1]]},
+                "planes": planes, "layout": layout, "problem": problem}
+    write_json(path, document)
+    return document
+
+
+def read_planes_json(path) -> dict:
+    """planes.json checked whole: format, every plane's fields, its boundary on its plane and
+    inside the grid's box, and the layout file it names. Raises StructuresError."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as error:
+        raise StructuresError(f"{path}: cannot read ({error.strerror})") from None
+    try:
+        document = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise StructuresError(f"{path}:{error.lineno}: not valid JSON ({error.msg}); the file is corrupt or "
+                              "truncated, extract it again with `python -m ml extract`") from None
+    if not isinstance(document, dict) or document.get("format") != PLANES_FORMAT:
+        raise StructuresError(f"{path}: not a planes file (format {document.get('format') if isinstance(document, dict) else None!r}, "
+                              f"expected {PLANES_FORMAT!r})")
+    planes = document.get("planes")
+    if not isinstance(planes, list):
+        raise StructuresError(f"{path}: 'planes' must be a list")
+    bounds = document.get("bounds")
+    for k, plane in enumerate(planes):
+        where = f"{path}: plane {k}"
+        try:
+            normal = np.asarray(plane["normal"], float)
+            offset = float(plane["offset"])
+            label = int(plane["label"])
+            boundary = np.asarray(plane["boundary"], float)
+        except (KeyError, TypeError, ValueError) as error:
+            raise StructuresError(f"{where}: needs normal [x, y, z], offset, label and boundary [[x, y, z], ...] ({error})") from None
+        if normal.shape != (3,) or abs(np.linalg.norm(normal) - 1) > 1e-3:
+            raise StructuresError(f"{where}: normal {normal.tolist()} is not a unit 3-vector")
+        if boundary.ndim != 2 or boundary.shape[1] != 3 or len(boundary) < 2 or not np.isfinite(boundary).all():
+            raise StructuresError(f"{where}: boundary must be at least two finite [x, y, z] points")
+        if np.abs(boundary @ normal - offset).max() > 0.01:
+            raise StructuresError(f"{where}: its boundary is not on its plane (off by {np.abs(boundary @ normal - offset).max():.3f} m)")
+        if bounds is not None:
+            low, high = np.asarray(bounds["low"], float), np.asarray(bounds["high"], float)
+            if (boundary < low - OUTSIDE_TOLERANCE).any() or (boundary > high + OUTSIDE_TOLERANCE).any():
+                raise StructuresError(f"{where} ({class_name(label)}) lies outside the grid's box "
+                                      f"{low.round(2).tolist()} to {high.round(2).tolist()}")
+    layout = document.get("layout")
+    if layout is not None and not (path.parent / layout).is_file():
+        raise StructuresError(f"{path}: its layout {layout} is missing beside it")
+    return document
+
+
+def planes_from_faces(vertices: np.ndarray, polygons: list[list[int]], labels) -> list[dict]:
+    """One planes.json entry per face of an (edited) mesh: Newell normal (faces counter-clockwise
+    seen from inside the room, as the layout's are, so it points into the room), offset through
+    the face's centroid, its class and the face itself as boundary."""
+    planes = []
+    for k, (polygon, label) in enumerate(zip(polygons, labels)):
+        ring = np.asarray(vertices, float)[polygon]
+        following = np.roll(ring, -1, axis=0)
+        newell = np.array([np.sum((ring[:, 1] - following[:, 1]) * (ring[:, 2] + following[:, 2])),
+                           np.sum((ring[:, 2] - following[:, 2]) * (ring[:, 0] + following[:, 0])),
+                           np.sum((ring[:, 0] - following[:, 0]) * (ring[:, 1] + following[:, 1]))])
+        area = np.linalg.norm(newell) / 2
+        if area < 1e-9:
+            continue  # a collapsed face has no plane
+        normal = newell / (2 * area)
+        planes.append({"id": len(planes), "label": int(label), "class": class_name(int(label)), "kind": plane_kind(normal),
+                       "normal": normal.round(6).tolist(), "offset": round(float(normal @ ring.mean(axis=0)), 6),
+                       "inliers": None, "area": round(float(area), 4), "boundary": ring.round(4).tolist()})
+    return planes
