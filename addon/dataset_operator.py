@@ -26,7 +26,8 @@ class PSTRUCT_AP_preferences(bpy.types.AddonPreferences):
     toolkit_python: StringProperty(
         name="Toolkit Python", subtype='FILE_PATH',
         description="A Python with the toolkit's dependencies (numpy, scipy, embreex): the .venv/bin/python that "
-                    "`make install` creates. Dataset export runs in it")
+                    "`make install` creates. Dataset export runs in it, and reconstruction (which needs its torch "
+                    "and the checkout's ml/ above it)")
 
     def draw(self, context):
         self.layout.prop(self, "toolkit_python")

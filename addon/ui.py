@@ -59,6 +59,10 @@ class PSTRUCT_PT_palette(bpy.types.Panel):
                      text=f"Select Unlabeled ({settings.unlabeled_faces} faces, {_area_text(settings.unlabeled_area)})")
         layout.operator("pstruct.auto_label", icon='SHADERFX')
         layout.prop(settings, "show_colors")
+        row = layout.row(align=True)
+        row.operator("pstruct.reconstruct", icon='MOD_BUILD')
+        row.operator("pstruct.import_structures", text="", icon='IMPORT')
+        row.operator("pstruct.export_structures", text="", icon='EXPORT')
 
         if active is not None:
             header, body = layout.panel("pstruct_class_details", default_closed=True)

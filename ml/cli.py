@@ -67,7 +67,22 @@ def main(argv=None) -> int:
     scoring.add_argument("--checkpoint", help="completion network for --labels predicted (default: the shipped model)")
     scoring.add_argument("--out", help="folder for each room's extraction (with --data; default: a temporary one)")
     scoring.add_argument("--json", help="write the figures here")
+    rebuild = sub.add_parser("reconstruct", help="scan, complete, extract: rooms with trajectories to structures (Blender's button)")
+    rebuild.add_argument("source", help="a scene bundle (.npz) from the add-on, or a folder of generated houses")
+    rebuild.add_argument("--out", required=True, help="folder for scans, predictions, planes.json per room, progress.json")
+    rebuild.add_argument("--checkpoint", default=str(DEFAULT_CHECKPOINT), help="completion network (default: the shipped model)")
     args = parser.parse_args(argv)
+    if args.command == "reconstruct":
+        from .reconstruct import reconstruct
+
+        try:
+            result = reconstruct(args.source, args.out, args.checkpoint, progress=lambda p: print(f"{p['done']}/{p['total'] or '?'} {p['stage']}", flush=True))
+        except (ValueError, FileNotFoundError) as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 2
+        for room in result["rooms"]:
+            print(f"{room['room_id']}: {room['planes']}" + (f" ({room['problem']})" if room["problem"] else ""))
+        return 0
     if args.command == "extract":
         from .extract import extract_file, summary
 

@@ -9,8 +9,7 @@ RANSAC), scored for many hypotheses at once as one matrix product.
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.ndimage import binary_erosion
-from scipy.spatial import cKDTree
+from scipy.ndimage import binary_erosion, uniform_filter
 
 from dataset_tools.classes import CEILING, FLOOR, SLANTED_CEILING, UNLABELED, WALL
 from dataset_tools.structures import plane_kind
@@ -25,7 +24,8 @@ class PlaneSettings:
     min_area: float = 0.15  # m2 of inliers a plane needs (0.15 m2: a narrow wall piece beside a door)
     hypotheses: int = 96  # per round
     max_planes: int = 60
-    neighbours: int = 48  # for normals: wide enough to see across a 3-voxel-thick predicted wall
+    normal_reach: int = 3  # voxels each way for normals: sees across a 3-voxel-thick predicted wall
+    scored_points: int = 8000  # hypotheses are scored on a random sample of this many points
     merge_degrees: float = 5.0  # near-coplanar planes (voxelization splits one surface) merge ...
     merge_voxels: float = 2.0  # ... within this offset
     snap_degrees: float = 10.0  # near-horizontal, near-vertical and near-orthogonal snap to exact
@@ -50,12 +50,26 @@ class Plane:
         return plane_kind(self.normal)
 
 
-def estimate_normals(points: np.ndarray, neighbours: int) -> np.ndarray:
-    """(n, 3) unit normals: the least-variance direction of each point's neighbourhood."""
-    k = min(neighbours, len(points))
-    _, index = cKDTree(points).query(points, k=k)
-    local = points[index] - points[index].mean(axis=1, keepdims=True)
-    covariance = np.einsum("nki,nkj->nij", local, local)
+def estimate_normals(points: np.ndarray, voxel_size: float, reach: int) -> np.ndarray:
+    """(n, 3) unit normals of voxel centres: the least-variance direction of the occupied voxels
+    within `reach` voxels each way. The points lie on a grid, so the neighbourhoods' moments are
+    box filters over it (separable, a few passes over the grid) instead of a neighbour search."""
+    index = np.round((points - points.min(axis=0)) / voxel_size).astype(np.int64)
+    occupied = np.zeros(tuple(index.max(axis=0) + 1), np.float64)
+    occupied[tuple(index.T)] = 1.0
+    size = 2 * reach + 1
+    coordinates = np.indices(occupied.shape, dtype=np.float64) - reach  # keeps squares small
+    moments = {}
+    for a in range(3):
+        moments[a] = uniform_filter(occupied * coordinates[a], size, mode="constant")[tuple(index.T)]
+        for b in range(a, 3):
+            moments[a, b] = uniform_filter(occupied * coordinates[a] * coordinates[b], size, mode="constant")[tuple(index.T)]
+    count = uniform_filter(occupied, size, mode="constant")[tuple(index.T)]
+    mean = np.stack([moments[a] for a in range(3)], axis=1) / count[:, None]
+    covariance = np.empty((len(points), 3, 3))
+    for a in range(3):
+        for b in range(a, 3):
+            covariance[:, a, b] = covariance[:, b, a] = moments[a, b] / count - mean[:, a] * mean[:, b]
     return np.linalg.eigh(covariance)[1][:, :, 0]
 
 
@@ -64,7 +78,7 @@ def detect_planes(points: np.ndarray, voxel_size: float, settings: PlaneSettings
     if len(points) < 3:
         return []
     rng = np.random.default_rng(settings.seed)
-    normals = estimate_normals(points, settings.neighbours)
+    normals = estimate_normals(points, voxel_size, settings.normal_reach)
     band = settings.distance_voxels * voxel_size
     cos_normal = np.cos(np.radians(settings.normal_degrees))
     min_points = max(10, int(settings.min_area / voxel_size**2))
@@ -73,14 +87,15 @@ def detect_planes(points: np.ndarray, voxel_size: float, settings: PlaneSettings
     while len(remaining) >= min_points and len(planes) < settings.max_planes:
         seeds = rng.choice(remaining, size=min(settings.hypotheses, len(remaining)), replace=False)
         normal_h, offset_h = normals[seeds], np.einsum("ij,ij->i", normals[seeds], points[seeds])
-        p, n = points[remaining].astype(np.float32), normals[remaining].astype(np.float32)
+        sample = remaining if len(remaining) <= settings.scored_points else rng.choice(remaining, settings.scored_points, replace=False)
+        p, n = points[sample].astype(np.float32), normals[sample].astype(np.float32)
         distance = np.abs(p @ normal_h.T.astype(np.float32) - offset_h.astype(np.float32)) / band
         aligned = np.abs(n @ normal_h.T.astype(np.float32)) > cos_normal
-        scores = (np.clip(1 - distance**2, 0, None) * aligned).sum(axis=0)  # MSAC: tight planes beat wide bands
-        best = int(np.argmax(scores))
-        if (aligned[:, best] & (distance[:, best] < 1)).sum() < min_points:
+        best = int(np.argmax((np.clip(1 - distance**2, 0, None) * aligned).sum(axis=0)))  # MSAC: tight planes beat wide bands
+        normal, offset = normal_h[best], offset_h[best]
+        if len(_inliers(points, normals, remaining, normal, offset, band, cos_normal)) < min_points:
             break
-        normal, offset, score = normal_h[best], offset_h[best], scores[best]
+        score = _score(points, normals, remaining, normal, offset, band, cos_normal)
         for _ in range(2):  # refit on the inliers while that tightens the plane
             chosen = _inliers(points, normals, remaining, normal, offset, band, cos_normal)
             refit = _fit(points[chosen])

@@ -11,6 +11,7 @@ import bpy
 import numpy as np
 import pytest
 
+from conftest import EXTENSION_MODULE
 from scene_helpers import labels_of, select
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -144,3 +145,33 @@ def test_prediction_imports_as_labeled_points(empty_file, tmp_path):
     with pytest.raises(RuntimeError, match="not a readable prediction npz"):
         bpy.ops.pstruct.import_prediction(filepath=str(broken))
     assert len(bpy.data.objects) == count
+
+
+@pytest.fixture
+def toolkit(empty_file):
+    preferences = bpy.context.preferences.addons[EXTENSION_MODULE].preferences
+    preferences.toolkit_python = str(TOOLKIT_PYTHON)
+    yield preferences
+    preferences.toolkit_python = ""
+
+
+def test_one_click_reconstruct_of_a_generated_room(toolkit):
+    assert bpy.ops.pstruct.generate_house(seed=6, poses=80) == {'FINISHED'}
+    rooms = sorted((c for c in bpy.data.collections if c.get("pstruct_room")), key=lambda c: c.name)
+    before = {o.name for o in bpy.data.objects}
+    assert bpy.ops.pstruct.reconstruct(room=rooms[0].name) == {'FINISHED'}
+    new = [o for o in bpy.data.objects if o.name not in before]
+    (layout,) = [o for o in new if o.name.startswith("Room layout")]
+    assert closed(layout.data) and {1, 2, 6} <= set(labels_of(layout).tolist())
+    (points,) = [o for o in new if o.name.endswith("_prediction")]
+    assert len(points.data.vertices) > 10_000 and "semantic_class" in points.data.attributes
+    # the layout sits where the generated room is
+    low = np.min([np.array(o.matrix_world) @ np.r_[v.co[:], 1] for o in rooms[0].objects if o.type == 'MESH' for v in o.data.vertices], axis=0)
+    corners = np.array([v.co[:] for v in layout.data.vertices])
+    assert np.abs(corners.min(axis=0)[:3] - low[:3]).max() < 0.5
+
+
+def test_reconstruct_without_toolkit_says_how_to_set_it(empty_file):
+    bpy.ops.pstruct.generate_house(seed=6, poses=10)
+    with pytest.raises(RuntimeError, match="Set the toolkit's Python in Preferences"):
+        bpy.ops.pstruct.reconstruct(room=sorted(c.name for c in bpy.data.collections if c.get("pstruct_room"))[0])

@@ -1,0 +1,154 @@
+"""`pstruct.reconstruct`: one click from a room with an embedded trajectory to its structures.
+
+The room (and the scene around it, which occludes the scanner) is written as a scene bundle and
+`python -m ml reconstruct` runs on it in the toolkit's Python, which has torch (Blender's own
+Python has none): scan along the trajectory, complete and label with the network, extract.
+Progress shows in the status bar, Esc cancels; the structures and the prediction are imported.
+"""
+
+import json
+import os
+import subprocess
+import tempfile
+from pathlib import Path
+
+import bpy
+from bpy.props import BoolProperty, StringProperty
+
+from ..dataset_tools.export_sources import write_bundle
+from .dataset_gather import gather
+from .dataset_operator import toolkit_python
+from .house_objects import LAYOUT, room_collections
+
+
+def toolkit_folder(python: str) -> Path | None:
+    """The checkout holding ml/: the one whose .venv the toolkit's Python is (make install)."""
+    for parent in Path(python).absolute().parents if python else []:  # not resolve(): the venv links to the system Python
+        if (parent / "ml" / "__main__.py").is_file():
+            return parent
+    return None
+
+
+def _active_room(context):
+    rooms = room_collections(context.scene)
+    active = context.view_layer.active_layer_collection.collection
+    if active in rooms:
+        return active
+    obj = context.active_object
+    return next((room for room in rooms if obj is not None and obj.name in room.all_objects), None)
+
+
+class PSTRUCT_OT_reconstruct(bpy.types.Operator):
+    """Reconstruct the active room from its trajectory: scan, complete and label with the
+    network, extract planes and layout, and import them as editable structures"""
+
+    bl_idname = "pstruct.reconstruct"
+    bl_label = "Reconstruct Room"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    room: StringProperty(name="Room", description="Room collection to reconstruct (default: the active collection's or object's)")
+    checkpoint: StringProperty(name="Checkpoint", subtype='FILE_PATH', description="Completion network (default: the shipped model)")
+    import_prediction: BoolProperty(name="Import Prediction", default=True, description="Also import the labeled, completed voxels")
+
+    _process = None
+    _timer = None
+
+    def _prepare(self, context):
+        python = toolkit_python(context)
+        if not python or not Path(python).exists():
+            self.report({'ERROR'}, "Set the toolkit's Python in Preferences > Add-ons > Permanent Structures (the .venv/bin/python "
+                                   "of a checkout, `make install`): reconstruction needs torch, which Blender's Python lacks")
+            return None
+        self._folder = toolkit_folder(python)
+        if self._folder is None:
+            self.report({'ERROR'}, f"{python} is not the Python of a toolkit checkout (no ml/ above it); point the preference "
+                                   "at the checkout's .venv/bin/python")
+            return None
+        room = bpy.data.collections.get(self.room) if self.room else _active_room(context)
+        if room is None or room not in room_collections(context.scene):
+            self.report({'ERROR'}, f"No room collection {self.room!r}" if self.room else
+                        "Make a room collection active (or select an object in one): it needs an embedded trajectory")
+            return None
+        room_id = json.loads(room[LAYOUT])["room_id"] if LAYOUT in room else room.name
+        scenes, _ = gather(context.scene, bpy.data.filepath or "unsaved .blend")
+        for scene in scenes:
+            scene.rooms[:] = [r for r in scene.rooms if r.room_id == room_id]
+        scenes = [s for s in scenes if s.rooms]
+        if not scenes:
+            self.report({'ERROR'}, f"Room {room.name} has no trajectory; import or generate one first")
+            return None
+        work = Path(tempfile.mkdtemp(prefix="pstruct-reconstruct-"))
+        write_bundle(work / "scene.npz", scenes)
+        self._out, self._room = work / "out", room
+        command = [python, "-m", "ml", "reconstruct", str(work / "scene.npz"), "--out", str(self._out)]
+        if self.checkpoint:
+            command += ["--checkpoint", bpy.path.abspath(self.checkpoint)]
+        return command
+
+    def _environment(self):
+        environment = dict(os.environ)
+        environment["PYTHONPATH"] = str(self._folder) + os.pathsep + environment.get("PYTHONPATH", "")
+        return environment
+
+    def execute(self, context):
+        """Modal with progress and Esc in the UI; synchronous in background mode (scripts, tests)."""
+        command = self._prepare(context)
+        if command is None:
+            return {'CANCELLED'}
+        if bpy.app.background:
+            result = subprocess.run(command, capture_output=True, text=True, env=self._environment(), cwd=self._folder)
+            return self._finish(context, result.returncode, result.stderr)
+        self._process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                                         env=self._environment(), cwd=self._folder)
+        context.window_manager.progress_begin(0, 100)
+        self._timer = context.window_manager.event_timer_add(0.25, window=context.window)
+        context.window_manager.modal_handler_add(self)
+        return {'RUNNING_MODAL'}
+
+    def modal(self, context, event):
+        if event.type == 'ESC':
+            self._process.terminate()
+            self._process.wait()
+            self._stop(context)
+            self.report({'WARNING'}, "Reconstruction cancelled; nothing was imported")
+            return {'CANCELLED'}
+        if event.type == 'TIMER':
+            try:
+                progress = json.loads((self._out / "progress.json").read_text())
+            except (OSError, json.JSONDecodeError):
+                progress = {"done": 0, "total": None, "stage": "starting"}
+            if progress["total"]:
+                context.window_manager.progress_update(100 * progress["done"] / progress["total"])
+            context.workspace.status_text_set(f"Reconstructing {self._room.name}: {progress['stage']} (Esc to cancel)")
+            if self._process.poll() is not None:
+                stderr = self._process.stderr.read()
+                self._stop(context)
+                return self._finish(context, self._process.returncode, stderr)
+        return {'PASS_THROUGH'}
+
+    def _stop(self, context):
+        context.window_manager.event_timer_remove(self._timer)
+        context.window_manager.progress_end()
+        context.workspace.status_text_set(None)
+
+    def _finish(self, context, returncode, stderr):
+        if returncode != 0:
+            lines = stderr.strip().splitlines()
+            message = [line for line in lines if line.startswith("error:")] or lines[-1:]
+            self.report({'ERROR'}, (message[0] if message else f"reconstruction failed ({returncode})").replace("error: ", ""))
+            return {'CANCELLED'}
+        result = json.loads((self._out / "reconstruction.json").read_text())
+        for room in result["rooms"]:
+            if bpy.ops.pstruct.import_structures(filepath=str(self._out / room["planes"])) != {'FINISHED'}:
+                return {'CANCELLED'}
+            if self.import_prediction:
+                bpy.ops.pstruct.import_prediction(filepath=str(self._out / room["prediction"]))
+        problems = [f"{r['room_id']}: {r['problem']}" for r in result["rooms"] if r["problem"]]
+        if problems:
+            self.report({'WARNING'}, "; ".join(problems))
+        else:
+            self.report({'INFO'}, f"Reconstructed {self._room.name}; files in {self._out}")
+        return {'FINISHED'}
+
+
+CLASSES_TO_REGISTER = (PSTRUCT_OT_reconstruct,)

@@ -1,0 +1,48 @@
+"""`python -m ml reconstruct`: scan, complete, extract, in one go, for the Blender button.
+
+From rooms with trajectories (a scene bundle the add-on writes, or generated houses): render
+their scans and encode them (the dataset export), complete and label them with the network,
+extract planes and layouts. Progress goes to progress.json (atomically) for whoever watches;
+reconstruction.json lists each room's planes.json when everything is done.
+"""
+
+from pathlib import Path
+
+from dataset_tools.dataset_export import ExportSettings
+from dataset_tools.export_run import export
+from dataset_tools.files import write_json
+
+from .checkpoints import DEFAULT_CHECKPOINT
+from .extract import extract_file
+from .predict import predict
+
+
+def reconstruct(source, out, checkpoint=DEFAULT_CHECKPOINT, progress=None) -> dict:
+    """Every room of `source` reconstructed under `out`; returns reconstruction.json's content."""
+    out = Path(out)
+    steps = {"done": 0, "total": None, "stage": "scanning"}
+
+    def report(stage):
+        steps["stage"] = stage
+        write_json(out / "progress.json", steps)
+        progress and progress(dict(steps))
+
+    out.mkdir(parents=True, exist_ok=True)
+    report("scanning")
+    records, warnings = export(source, out / "scans", ExportSettings(), force=True)
+    steps["total"] = 2 * len(records)
+    rooms = []
+    for record in records:
+        folder = out / "rooms" / record["id"]
+        report(f"completing {record['room_id']}")
+        prediction = predict(out / "scans" / record["path"], checkpoint, folder)["npz"]
+        steps["done"] += 1
+        report(f"extracting {record['room_id']}")
+        document = extract_file(prediction, folder)
+        steps["done"] += 1
+        rooms.append({"room_id": record["room_id"], "house_id": record["house_id"], "prediction": str(prediction.relative_to(out)),
+                      "planes": str((folder / "planes.json").relative_to(out)), "problem": document["problem"]})
+    result = {"rooms": rooms, "warnings": warnings, "checkpoint": str(checkpoint)}
+    write_json(out / "reconstruction.json", result)
+    report("done")
+    return result
