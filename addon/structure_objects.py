@@ -97,6 +97,7 @@ def create_polygon_object(name, vertices: np.ndarray, polygons: list[list[int]],
     mesh.validate()
     face_labels = np.asarray(face_labels, dtype=np.int32)
     labels.write_labels(mesh, face_labels, palette_colors)
+    mesh.color_attributes.active_color_name = labels.COLOR_ATTRIBUTE  # Solid mode's Attribute colours show classes
     present = sorted(set(face_labels.tolist()))
     for label in present:
         mesh.materials.append(class_material(label, palette_colors))

@@ -143,10 +143,11 @@ def _one_per_cube(points, classes, spacing, low):
     return points[first], classes[first]
 
 
-def write_record(folder: Path, arrays, metadata, scan) -> Path:
+def write_record(folder: Path, arrays, metadata, scan, room: LabeledMesh) -> Path:
     """Write one record under `folder`/<id>, complete or not at all (built in a .partial
-    folder, renamed when everything is on disk)."""
-    from .ply import write_point_cloud
+    folder, renamed when everything is on disk). The room's labeled mesh goes with it as
+    room.ply: the truth that extracted structures are scored against."""
+    from .ply import write_labeled_mesh, write_point_cloud
 
     final = folder / metadata["id"]
     partial = folder / f".{metadata['id']}.partial"
@@ -154,6 +155,7 @@ def write_record(folder: Path, arrays, metadata, scan) -> Path:
     partial.mkdir(parents=True)
     np.savez_compressed(partial / "grids.npz", **arrays)
     write_point_cloud(partial / "scan.ply", *scan)
+    write_labeled_mesh(partial / "room.ply", room, comment=f"room {metadata['room_id']} of {metadata['house_id']}")
     write_json(partial / "record.json", metadata)
     os.replace(partial, final)
     return final

@@ -75,7 +75,7 @@ def run_task(task: Task, settings: ExportSettings, out: str) -> dict:
             _worker_cache.update(key=key, scene=scene, scanner=Scanner(scene.triangles[order], scene.labels[order], settings.max_range))
         scene, scanner = _worker_cache["scene"], _worker_cache["scanner"]
         arrays, metadata, scan = build_record(scanner, scene, scene.rooms[task.room], task.trajectory, settings)
-        write_record(records, arrays, metadata, scan)
+        write_record(records, arrays, metadata, scan, scene.rooms[task.room].mesh)
     metadata = json.loads((final / "record.json").read_text())
     return {"id": task.record, "house_id": task.house_id, "room_id": metadata["room_id"], "trajectory": task.trajectory,
             "path": f"records/{task.record}", "shapes": [level["shape"] for level in metadata["levels"]]}

@@ -1,12 +1,16 @@
 """`make demo`: generate a labeled house in headless Blender, with its scanner trajectories,
 check auto-label against its true labels, save it, render each storey, export it as a training
 dataset with the add-on's one-click export, then complete and label every room's scan with the
-shipped default model and compare it with the truth.
+shipped default model and compare it with the truth; finally extract each room's permanent
+structures from the raw scan, the prediction and the true labels, score them, and bring the
+predicted ones into the .blend as editable structures.
 
 Outputs in demo/out/: house.blend (the house, trajectories embedded as cameras),
 house_storey_<k>.png (class colours, trajectories in magenta), dataset/ (one record per room),
 record_slices/ (PNG slices of one record's input and target) and prediction/ (per room a
-top-down picture of target vs prediction, the confusion matrix, results.md).
+top-down picture of target vs prediction, the confusion matrix, results.md), structures/ (per
+label source and room: planes.json, layout.ply, planes.png), structures_storey_<k>.png (truth
+beside the reconstruction) and report.md (the scores).
 """
 
 import shutil
@@ -17,6 +21,7 @@ import numpy as np
 
 from dataset_tools.auto_label import propose_labels
 from dataset_tools.classes import BY_ID, PERMANENT_IDS
+from dataset_tools.files import write_text
 from dataset_tools.house_generator import generate_house
 from dataset_tools.inspect import describe
 from dataset_tools.mesh import face_normals_and_areas
@@ -24,6 +29,7 @@ from dataset_tools.record_pictures import write_slices
 from ml.checkpoints import DEFAULT_CHECKPOINT
 from ml.evaluate import evaluate
 from ml.metrics import markdown
+from ml.score import LABEL_SOURCES, score_split
 from tools import blender_session
 
 from .render import render_class_colors, trajectory_tubes
@@ -65,14 +71,82 @@ def main() -> int:
     record = sorted((dataset / "records").iterdir())[0]
     shutil.rmtree(OUT / "record_slices", ignore_errors=True)
     slices = write_slices(record, OUT / "record_slices")
-    shutil.rmtree(user_dir, ignore_errors=True)
     print(describe(dataset))
     print("Completing and labeling every room's scan with the default model (python -m ml evaluate)...")
     prediction = OUT / "prediction"
     shutil.rmtree(prediction, ignore_errors=True)
     print(markdown(evaluate(dataset, DEFAULT_CHECKPOINT, "all", prediction, pictures=1000)))
-    print("Wrote " + ", ".join(str(p.relative_to(ROOT)) for p in [blend, *written, dataset, *slices, prediction]))
+    print("Extracting and scoring permanent structures from the raw scan, the prediction and the truth (python -m ml score)...")
+    structures = OUT / "structures"
+    shutil.rmtree(structures, ignore_errors=True)
+    scores = {labels: score_split(dataset, "all", labels, structures / labels) for labels in LABEL_SOURCES}
+    write_text(OUT / "report.md", report(scores))
+    print(report(scores))
+    print("Importing the reconstructed structures into the .blend (pstruct.import_structures)...")
+    pictures = import_and_render(bpy, house, structures / "predicted", scores["predicted"]["rooms"])
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    shutil.rmtree(user_dir, ignore_errors=True)
+    print("Wrote " + ", ".join(str(p.relative_to(ROOT)) for p in [blend, *written, dataset, *slices, prediction, structures,
+                                                                     *pictures, OUT / "report.md"]))
     return 0
+
+
+def import_and_render(bpy, house, folder: Path, rooms) -> list[Path]:
+    """Each room's structures into a Reconstruction collection, then per storey a picture of the
+    true house beside the reconstruction."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    before = set(bpy.data.objects)
+    for room in rooms:
+        if "problem" not in room:
+            bpy.ops.pstruct.import_structures(filepath=str(folder / room["record"] / "planes.json"))
+    made = [o for o in bpy.data.objects if o not in before and o.type == 'MESH']
+    for collection in bpy.data.collections:
+        if collection.name.startswith("Structures "):
+            collection.name = f"Reconstructed {collection.name.split('__')[1]}"
+    pictures = []
+    for storey in sorted(house.children, key=lambda c: c.name):
+        index = storey.name.rsplit(" ", 1)[-1]
+        mine = [o for o in made if any(c.name.startswith(f"Reconstructed s{index}_") for c in o.users_collection)]
+        if not mine:
+            continue
+        truth = OUT / f"house_storey_{index}.png"
+        reconstruction = render_class_colors(bpy, OUT / f"structures_storey_{index}.partial.png", mine)
+        figure, axes = plt.subplots(1, 2, figsize=(16, 6))
+        for axis, picture, title in zip(axes, (truth, reconstruction), ("ground truth", "reconstructed from the prediction")):
+            axis.imshow(plt.imread(picture))
+            axis.set_title(f"storey {index}: {title}")
+            axis.axis("off")
+        figure.tight_layout()
+        path = OUT / f"structures_storey_{index}.png"
+        figure.savefig(path, dpi=90)
+        plt.close(figure)
+        reconstruction.unlink()
+        pictures.append(path)
+    return pictures
+
+
+def report(scores: dict) -> str:
+    """report.md: completeness and correctness per label source, then per room."""
+    lines = ["# Demo house: permanent structures against the truth", "",
+             "Completeness TP/(TP+FN) and correctness TP/(TP+FP) of the layouts' voxelized solids (2 cm), plane "
+             "precision and recall against the generator's planes (docs/results.md explains the measures).", "",
+             "| labels from | completeness | correctness | plane precision | plane recall |", "|---|---:|---:|---:|---:|"]
+    for labels, result in scores.items():
+        lines.append(f"| {labels} | {result['completeness']:.3f} | {result['correctness']:.3f} | "
+                     f"{result['plane_precision']:.3f} | {result['plane_recall']:.3f} |")
+    lines += ["", "| room | " + " | ".join(f"{labels} compl. / corr." for labels in scores) + " |",
+              "|---|" + "---:|" * len(scores)]
+    for k, room in enumerate(scores["predicted"]["rooms"]):
+        cells = []
+        for result in scores.values():
+            entry = result["rooms"][k]
+            cells.append(f"{entry['completeness']:.3f} / {entry['correctness']:.3f}" + (" (no layout)" if "problem" in entry else ""))
+        lines.append(f"| {room['record']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def print_auto_label_check(house) -> None:

@@ -57,8 +57,8 @@ def heights(solid: Solid, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
                 candidate = np.cross(polygon[k - 1] - polygon[0], polygon[k] - polygon[0])
                 if np.linalg.norm(candidate) > np.linalg.norm(normal):
                     normal = candidate
-            if abs(normal[2]) < 1e-6 * max(np.linalg.norm(normal), 1e-12):
-                continue  # vertical: a riser or a cheek bounds nothing from above or below
+            if abs(normal[2]) <= 1e-6 * np.linalg.norm(normal):
+                continue  # vertical (a riser or a cheek bounds nothing from above or below) or collapsed
             low, high = polygon[:, :2].min(axis=0), polygon[:, :2].max(axis=0)
             near = np.flatnonzero(((xy >= low) & (xy <= high)).all(axis=1))
             if len(near) == 0:
@@ -145,10 +145,13 @@ def _read_json(path: Path) -> dict:
 
 
 def read_truth(path) -> tuple[Solid, list[dict]]:
-    """(solid, true planes) of a room: a record folder (its house's room, found through the
-    record's provenance or beside the dataset), or a labeled room mesh (.ply)."""
+    """(solid, true planes) of a room: a record folder (its room.ply; in records exported before
+    it was written, its house's room, found through the provenance or beside the dataset), or
+    a labeled room mesh (.ply)."""
     path = Path(path)
-    if path.is_dir():
+    if path.is_dir() and (path / "room.ply").is_file():
+        path = path / "room.ply"  # the record's own copy of its room
+    elif path.is_dir():
         record = _read_json(path / "record.json")
         candidates = [Path(record.get("provenance", {}).get("source", "")), path.parent.parent / "houses" / record["house_id"]]
         house = next((c for c in candidates if (c / "house.json").is_file()), None)
