@@ -11,6 +11,7 @@ sides (lines run across the whole box), which is what makes the mesh watertight.
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from dataset_tools.classes import CEILING, FLOOR, SLANTED_CEILING, WALL
 
@@ -18,6 +19,7 @@ from .planes import Plane, dominant_direction
 
 COVERED = 0.5  # share of a cell's area the scan's floor/ceiling points must cover to keep it
 MIN_HEIGHT = 0.1  # m between a cell's floor and ceiling; lower cells are not room
+WALL_PARTS = 0.3  # share of an edge lined with wall points that parts the cells on its two sides
 
 
 class LayoutError(ValueError):
@@ -127,6 +129,7 @@ def build_layout(planes: list[Plane], points: np.ndarray, covered, voxel_size: f
         kept.append((cell, bottom, top))
     if not kept:
         raise LayoutError("cannot close the room: no cell of the floor plan is covered by floor or ceiling points")
+    kept = _room_behind_walls(kept, xy, walls, points, voxel_size)
     _check_closed(kept, cells, xy, low, high)
     return _mesh(xy, kept, cells)
 
@@ -154,6 +157,41 @@ def _supported(candidates: list[Plane], points, polygon, lowest: bool) -> Plane:
 
 def _edges(cell):
     return [(cell[k], cell[(k + 1) % len(cell)]) for k in range(len(cell))]
+
+
+def _room_behind_walls(kept, xy, walls, points, voxel_size):
+    """The largest group of kept cells not parted by walls. A room's grid is its bounding box,
+    and a network that sees the next room through a doorway calls its floor floor too: the L's
+    missing corner looks like room. Cells whose shared edge is at least WALL_PARTS lined with
+    wall points are apart; the scanned room is the biggest part of its own box."""
+    wall_xy = np.concatenate([points[p.inliers, :2] for p in walls]) if walls else np.zeros((0, 2))
+    tree = cKDTree(wall_xy) if len(wall_xy) else None
+    owner = {}
+    for k, (cell, _, _) in enumerate(kept):
+        for edge in _edges(cell):
+            owner[edge] = k
+    parent = list(range(len(kept)))
+
+    def find(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for (v, w), k in owner.items():
+        other = owner.get((w, v))
+        if other is None or other < k:
+            continue
+        length = np.linalg.norm(xy[w] - xy[v])
+        samples = xy[v] + np.linspace(0, 1, max(2, int(length / voxel_size)))[:, None] * (xy[w] - xy[v])
+        lined = 0.0 if tree is None else np.mean(np.isfinite(tree.query(samples, distance_upper_bound=1.5 * voxel_size)[0]))
+        if lined < WALL_PARTS:
+            parent[find(k)] = find(other)
+    area = {}
+    for k, (cell, _, _) in enumerate(kept):
+        area[find(k)] = area.get(find(k), 0.0) + _area(xy[cell])
+    biggest = max(area, key=area.get)
+    return [entry for k, entry in enumerate(kept) if find(k) == biggest]
 
 
 def _check_closed(kept, cells, xy, low, high):

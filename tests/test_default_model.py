@@ -82,3 +82,16 @@ def test_tiles_agree_with_the_whole_room(room):
     assert np.mean(whole[-1][1][occupied] == tiled[-1][1][occupied]) >= 0.95  # measured 97%
     with pytest.raises(RoomTooLarge, match=r"needs \d+ MB for its smallest tile, over the 1 MB budget; raise --memory-budget"):
         complete(model, sample.inputs, 2**20)
+
+
+def test_structures_from_the_default_models_predictions(room, tmp_path):
+    """The whole chain on the held-out house: predict, remove clutter, extract, close, score."""
+    from ml.score import score_split
+
+    data, _ = room
+    predicted = score_split(data, "all", "predicted", tmp_path / "predicted")
+    true = score_split(data, "all", "true", tmp_path / "true")
+    # measured on this house: PREDICTED_MEASURED
+    assert true["completeness"] >= 0.97 and true["correctness"] >= 0.97, true
+    assert predicted["completeness"] >= PREDICTED_COMPLETENESS and predicted["correctness"] >= PREDICTED_CORRECTNESS, predicted
+    assert all((tmp_path / "predicted" / r["record"] / "planes.json").exists() for r in predicted["rooms"])
