@@ -22,10 +22,10 @@ class PlaneSettings:
     distance_voxels: float = 1.0  # inlier band half-width: a voxelized slanted plane strays 0.7 voxel
     normal_degrees: float = 30.0  # a point's estimated normal may differ this much from its plane's
     min_area: float = 0.15  # m2 of inliers a plane needs (0.15 m2: a narrow wall piece beside a door)
-    hypotheses: int = 96  # per round
+    hypotheses: int = 64  # per round
     max_planes: int = 60
     normal_reach: int = 3  # voxels each way for normals: sees across a 3-voxel-thick predicted wall
-    scored_points: int = 8000  # hypotheses are scored on a random sample of this many points
+    scored_points: int = 4000  # hypotheses are scored on a random sample of this many points
     merge_degrees: float = 5.0  # near-coplanar planes (voxelization splits one surface) merge ...
     merge_voxels: float = 2.0  # ... within this offset
     snap_degrees: float = 10.0  # near-horizontal, near-vertical and near-orthogonal snap to exact
@@ -55,22 +55,25 @@ def estimate_normals(points: np.ndarray, voxel_size: float, reach: int) -> np.nd
     within `reach` voxels each way. The points lie on a grid, so the neighbourhoods' moments are
     box filters over it (separable, a few passes over the grid) instead of a neighbour search."""
     index = np.round((points - points.min(axis=0)) / voxel_size).astype(np.int64)
-    occupied = np.zeros(tuple(index.max(axis=0) + 1), np.float64)
+    shape = index.max(axis=0) + 1
+    occupied = np.zeros(tuple(shape), np.float32)  # float32 halves the filters' time; centred coordinates keep it exact enough
     occupied[tuple(index.T)] = 1.0
     size = 2 * reach + 1
-    coordinates = np.indices(occupied.shape, dtype=np.float64) - reach  # keeps squares small
+    coordinates = np.indices(occupied.shape, dtype=np.float32) - (shape // 2).astype(np.float32)[:, None, None, None]
+    at = tuple(index.T)
     moments = {}
     for a in range(3):
-        moments[a] = uniform_filter(occupied * coordinates[a], size, mode="constant")[tuple(index.T)]
+        weighted = occupied * coordinates[a]
+        moments[a] = uniform_filter(weighted, size, mode="constant")[at].astype(np.float64)
         for b in range(a, 3):
-            moments[a, b] = uniform_filter(occupied * coordinates[a] * coordinates[b], size, mode="constant")[tuple(index.T)]
-    count = uniform_filter(occupied, size, mode="constant")[tuple(index.T)]
+            moments[a, b] = uniform_filter(weighted * coordinates[b], size, mode="constant")[at].astype(np.float64)
+    count = uniform_filter(occupied, size, mode="constant")[at].astype(np.float64)
     mean = np.stack([moments[a] for a in range(3)], axis=1) / count[:, None]
-    covariance = np.empty((len(points), 3, 3))
+    covariance = np.empty((len(points), 3, 3), np.float32)  # float32: eigh twice as fast, normals as good
     for a in range(3):
         for b in range(a, 3):
             covariance[:, a, b] = covariance[:, b, a] = moments[a, b] / count - mean[:, a] * mean[:, b]
-    return np.linalg.eigh(covariance)[1][:, :, 0]
+    return np.linalg.eigh(covariance)[1][:, :, 0].astype(np.float64)
 
 
 def detect_planes(points: np.ndarray, voxel_size: float, settings: PlaneSettings = PlaneSettings()) -> list[Plane]:
@@ -145,6 +148,14 @@ def merge_coplanar(planes: list[Plane], points: np.ndarray, voxel_size: float,
     voxelization does to one surface (two layers, a staircase) must not make two walls."""
     planes = sorted(planes, key=lambda p: -len(p.inliers))
     cos_merge = np.cos(np.radians(settings.merge_degrees))
+    centres = {}
+
+    def centre(plane):
+        key = (len(plane.inliers), int(plane.inliers[0]), int(plane.inliers[-1]))
+        if key not in centres:
+            centres[key] = points[plane.inliers].mean(axis=0)
+        return centres[key]
+
     merged = True
     while merged:
         merged = False
@@ -152,8 +163,8 @@ def merge_coplanar(planes: list[Plane], points: np.ndarray, voxel_size: float,
             for j in range(i + 1, len(planes)):
                 a, b = planes[i], planes[j]
                 sign = np.sign(a.normal @ b.normal)
-                if abs(a.normal @ b.normal) < cos_merge:
-                    continue
+                if abs(a.normal @ b.normal) < cos_merge or abs(a.distance(centre(b))) > 4 * settings.merge_voxels * voxel_size:
+                    continue  # not parallel, or parallel and far apart (opposite walls): no need to look at the points
                 # the smaller plane's points must lie on the larger one
                 if np.abs(np.median(a.distance(points[b.inliers]))) > settings.merge_voxels * voxel_size:
                     continue
