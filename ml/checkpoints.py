@@ -11,6 +11,7 @@ from dataset_tools.classes import CLASSES
 from .model import CompletionNetwork, ModelConfig
 
 DEFAULT_CHECKPOINT = Path(__file__).parent / "models" / "completion.pt"  # shipped; docs/results.md says how it was trained
+DEFAULT_VOXELCNN = Path(__file__).parent / "models" / "voxelcnn.pt"  # the baseline, likewise
 
 
 def class_table() -> list[dict]:
@@ -33,10 +34,22 @@ def load(path, map_location="cpu"):
         raise FileNotFoundError(f"{path}: no such checkpoint" + (" (the shipped default model is missing from this checkout)"
                                                                  if Path(path) == DEFAULT_CHECKPOINT else ""))
     state = torch.load(path, map_location=map_location, weights_only=True)
+    kind = state.get("kind", "completion") if isinstance(state, dict) else None
     try:
-        model = CompletionNetwork(ModelConfig(**state["config"]))
+        if kind == "voxelcnn":
+            from .voxelcnn import VoxelCNN, VoxelCNNConfig
+
+            config = dict(state["config"])
+            model = VoxelCNN(VoxelCNNConfig(**{**config, "channels": tuple(config["channels"])}))
+        else:
+            model = CompletionNetwork(ModelConfig(**state["config"]))
         model.load_state_dict(state["model"])
     except (KeyError, TypeError, RuntimeError) as error:
-        raise ValueError(f"{path}: not a checkpoint of this version of the completion network "
+        raise ValueError(f"{path}: not a checkpoint of this version of the {kind or 'completion'} network "
                          f"({str(error).splitlines()[0][:120]}); retrain it with `python -m ml train`") from None
     return model, state
+
+
+def kind_of(model) -> str:
+    """completion or voxelcnn: which network a loaded checkpoint holds."""
+    return "voxelcnn" if type(model).__name__ == "VoxelCNN" else "completion"

@@ -7,19 +7,22 @@ from .checkpoints import DEFAULT_CHECKPOINT
 from .inference import DEFAULT_BUDGET
 from .model import ModelConfig
 from .train import TrainConfig, train
+from .voxelcnn_train import VoxelCNNTrainConfig
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m ml", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    command = sub.add_parser("train", help="train the completion network on a dataset")
+    command = sub.add_parser("train", help="train the completion network (or the voxel-CNN baseline) on a dataset")
+    command.add_argument("--model", choices=["completion", "voxelcnn"], default="completion",
+                         help="the completion network (default) or the voxel-CNN baseline (docs/voxelcnn.md)")
     command.add_argument("--data", required=True, help="dataset folder (dataset.json)")
     command.add_argument("--out", required=True, help="run folder: checkpoints, log.csv, curves.png (resumed if present)")
-    defaults = TrainConfig()
-    command.add_argument("--steps", type=int, default=defaults.steps)
-    command.add_argument("--batch-size", type=int, default=defaults.batch_size)
-    command.add_argument("--learning-rate", type=float, default=defaults.learning_rate)
-    command.add_argument("--val-every", type=int, default=defaults.val_every)
+    defaults, baseline = TrainConfig(), VoxelCNNTrainConfig()
+    command.add_argument("--steps", type=int, help=f"default {defaults.steps} (voxelcnn: {baseline.steps})")
+    command.add_argument("--batch-size", type=int, help=f"default {defaults.batch_size} (voxelcnn: {baseline.batch_size} cubes)")
+    command.add_argument("--learning-rate", type=float, help=f"default {defaults.learning_rate} (voxelcnn: {baseline.learning_rate})")
+    command.add_argument("--val-every", type=int, help=f"default {defaults.val_every} (voxelcnn: {baseline.val_every})")
     command.add_argument("--teacher-forcing", action="store_true", help="feed later groups the truth (ablation)")
     command.add_argument("--no-augment", action="store_true")
     command.add_argument("--yaw-fraction", type=float, default=defaults.yaw_fraction,
@@ -114,17 +117,28 @@ def main(argv=None) -> int:
         print(f"{result['voxels']} occupied voxels predicted; wrote {result['npz']} and its .ply and .png")
         return 0
     if args.command == "evaluate":
-        from .evaluate import evaluate
-        from .metrics import markdown
+        from .evaluate import evaluate, report
 
         try:
             results = evaluate(args.data, args.checkpoint, args.split, args.out, args.json)
         except (ValueError, FileNotFoundError) as error:
             print(f"error: {error}", file=sys.stderr)
             return 2
-        print(markdown(results))
+        print(report(results))
         return 0
-    config = TrainConfig(steps=args.steps, batch_size=args.batch_size, learning_rate=args.learning_rate, val_every=args.val_every,
+    given = {k: v for k, v in (("steps", args.steps), ("batch_size", args.batch_size), ("learning_rate", args.learning_rate),
+                                ("val_every", args.val_every)) if v is not None}
+    if args.model == "voxelcnn":
+        from .voxelcnn_train import train_voxelcnn
+
+        try:
+            best = train_voxelcnn(args.data, args.out, VoxelCNNTrainConfig(**given, augment=not args.no_augment, seed=args.seed))
+        except (ValueError, FileNotFoundError) as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 2
+        print(f"best checkpoint: {best}")
+        return 0
+    config = TrainConfig(**given,
                          teacher_forcing=args.teacher_forcing, augment=not args.no_augment, yaw_fraction=args.yaw_fraction,
                          preparation="crop" if args.crop else "pad", encoding=args.encoding, seed=args.seed,
                          class_weights=args.class_weights, tdf_weight=args.tdf_weight)

@@ -12,34 +12,48 @@ from dataset_tools.record_pictures import top_view
 from . import checkpoints
 from .data import RecordDataset
 from .inference import DEFAULT_BUDGET, complete
-from .metrics import confusion, markdown, table_2
+from .metrics import confusion, markdown, segmentation, segmentation_markdown, table_2
+from .voxelcnn_train import classify, scan_grid
 
 
 def evaluate(data, checkpoint, split: str, out=None, json_path=None, pictures: int = 4, encoding: str = "ftdf",
              budget: int = DEFAULT_BUDGET) -> dict:
-    """Every room of the split run whole (tiled when over `budget`), as `predict` runs it."""
+    """Every room of the split run whole (tiled when over `budget`), as `predict` runs it, with
+    either network (the checkpoint says which). Table 2 on the complete target, and the
+    voxel-CNN paper's metrics on the scan's occupied voxels against their majority labels."""
     model, _ = checkpoints.load(checkpoint)
     model.eval()
+    kind = checkpoints.kind_of(model)
     dataset = RecordDataset(data, split, encoding)
     matrix = np.zeros((len(CLASSES), len(CLASSES)), dtype=np.int64)
+    scanned = np.zeros_like(matrix)
     out = Path(out) if out else None
     for index in tqdm(range(len(dataset)), desc=f"evaluating {split}", unit="room"):
         sample = dataset[index]
-        predicted = complete(model, sample.inputs, budget)[-1][1]
+        scan = scan_grid(dataset.folder / dataset.records[index]["path"])
+        predicted = classify(model, scan.density) if kind == "voxelcnn" else complete(model, sample.inputs, budget)[-1][1]
         truth = sample.classes[-1].numpy()
         matrix += confusion(truth, predicted)
+        scanned += confusion(scan.labels, predicted, mask=scan.density > 0)
         if out is not None and index < pictures:
             top_down_comparison(out / f"{sample.record}.png", truth, predicted, sample.record)
     results = table_2(matrix)
-    results["split"], results["rooms"], results["confusion"] = split, len(dataset), matrix.tolist()
+    results.update(segmentation(scanned))
+    results.update(split=split, rooms=len(dataset), model=kind, confusion=matrix.tolist(), scan_confusion=scanned.tolist())
     if json_path:
-        write_json(json_path, {k: results[k] for k in ("completion", "class_iou", "mean_iou", "split", "rooms")})
+        write_json(json_path, {k: results[k] for k in ("completion", "class_iou", "mean_iou", "overall_accuracy", "precision",
+                                                       "recall", "split", "rooms", "model")})
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         write_json(out / "results.json", results)
-        write_text(out / "results.md", markdown(results))
+        write_text(out / "results.md", report(results))
         confusion_picture(out / "confusion.png", matrix)
     return results
+
+
+def report(results: dict) -> str:
+    """Table 2 and the scan-voxel metrics, as Markdown."""
+    return markdown(results) + "\n" + segmentation_markdown(results, np.asarray(results["scan_confusion"]))
 
 
 def top_down_comparison(path: Path, truth: np.ndarray, predicted: np.ndarray, title: str, names=("target", "prediction")) -> None:

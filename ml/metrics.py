@@ -53,3 +53,30 @@ def markdown(results: dict) -> str:
            + f" | {100 * results['mean_iou']:.1f} |")
     return "\n".join(["Scene completion (precision, recall, IoU) and semantic completion IoU per class, percent.", "",
                       head, rule, row, ""])
+
+
+def segmentation(matrix: np.ndarray) -> dict:
+    """The voxel-CNN paper's metrics over labeled voxels (true class > 0): overall accuracy and
+    per-class precision and recall (a voxel predicted empty counts as wrong), fractions."""
+    labeled = matrix[1:, :]
+    precision, recall = {}, {}
+    for cls in CLASSES[1:]:
+        tp = matrix[cls.id, cls.id]
+        if matrix[cls.id, :].sum():
+            recall[cls.name] = _ratio(tp, matrix[cls.id, :].sum())
+        if matrix[1:, cls.id].sum():
+            precision[cls.name] = _ratio(tp, matrix[1:, cls.id].sum())
+    return {"overall_accuracy": _ratio(np.trace(matrix[1:, 1:]), labeled.sum()), "precision": precision, "recall": recall}
+
+
+def segmentation_markdown(results: dict, confusion_matrix: np.ndarray) -> str:
+    """Overall accuracy, precision and recall per class, and the confusion counts (their Tables 3 and 5)."""
+    names = [c.name for c in CLASSES[1:]]
+    lines = [f"Labeled voxels: overall accuracy {100 * results['overall_accuracy']:.1f}%.", "",
+             "| | " + " | ".join(names) + " |", "|---|" + "---:|" * len(names)]
+    for key in ("precision", "recall"):
+        lines.append(f"| {key} | " + " | ".join(f"{100 * results[key][n]:.1f}" if n in results[key] else "-" for n in names) + " |")
+    lines += ["", "| true class, predicted: | empty | " + " | ".join(names) + " |", "|---|" + "---:|" * (len(names) + 1)]
+    for cls in CLASSES[1:]:
+        lines.append(f"| {cls.name} | " + " | ".join(str(int(v)) for v in confusion_matrix[cls.id]) + " |")
+    return "\n".join(lines) + "\n"

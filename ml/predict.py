@@ -46,6 +46,8 @@ def predict(source, checkpoint, out, budget: int = DEFAULT_BUDGET) -> dict:
     source, out = Path(source), Path(out)
     model, _ = checkpoints.load(checkpoint)
     model.eval()
+    if checkpoints.kind_of(model) == "voxelcnn":
+        return _predict_voxelcnn(model, source, out)
     if source.is_dir() and (source / "record.json").exists():
         import json
 
@@ -57,20 +59,51 @@ def predict(source, checkpoint, out, budget: int = DEFAULT_BUDGET) -> dict:
         inputs, specs = encode_points(read_points(source))
         name = source.stem
     outputs = complete(model, inputs, budget)
-    out.mkdir(parents=True, exist_ok=True)
     arrays = {}
     for level, ((tdf, classes), spec) in enumerate(zip(outputs, specs)):
         arrays[f"class_{level}"] = classes
         arrays[f"tdf_{level}"] = tdf
         arrays[f"origin_{level}"] = np.asarray(spec.origin)
         arrays[f"voxel_size_{level}"] = np.asarray(spec.voxel_size)
+    scanned = inputs[-1][0].numpy() >= 1 - 1e-6
+    return _write(out, name, arrays, len(specs) - 1, specs[-1], scanned)
+
+
+def _predict_voxelcnn(model, source: Path, out: Path) -> dict:
+    """The baseline labels the scan's occupied voxels of the finest grid; it completes nothing,
+    so only the finest level is written."""
+    from .voxelcnn import density_grid
+    from .voxelcnn_train import classify, scan_grid, thin_like_export
+
+    if source.is_dir() and (source / "record.json").exists():
+        import json
+
+        levels = json.loads((source / "record.json").read_text())["levels"]
+        spec = GridSpec(tuple(levels[-1]["origin"]), levels[-1]["voxel_size"], tuple(levels[-1]["shape"]))
+        density, name, level = scan_grid(source).density, source.name, len(levels) - 1
+    else:
+        points = read_points(source)
+        if len(points) == 0:
+            raise ValueError("the point cloud is empty")
+        settings = ExportSettings()
+        specs = room_specs(points.min(axis=0), points.max(axis=0), settings.voxel_sizes, settings.memory_budget)
+        spec, name, level = specs[-1], source.stem, len(specs) - 1
+        density = density_grid(thin_like_export(points), spec.origin, spec.voxel_size, spec.shape)
+    arrays = {f"class_{level}": classify(model, density), f"origin_{level}": np.asarray(spec.origin),
+              f"voxel_size_{level}": np.asarray(spec.voxel_size)}
+    return _write(out, name, arrays, level, spec, density > 0)
+
+
+def _write(out: Path, name: str, arrays: dict, level: int, spec, scanned: np.ndarray) -> dict:
+    """The npz, the labeled PLY of its finest level's occupied voxels and the top-down PNG."""
+    out.mkdir(parents=True, exist_ok=True)
     with atomic_path(out / f"{name}_prediction.npz") as temporary:
         with open(temporary, "wb") as handle:
             np.savez_compressed(handle, **arrays)
-    finest = arrays[f"class_{len(specs) - 1}"]
+    finest = arrays[f"class_{level}"]
     occupied = np.argwhere(finest > 0)
-    centres = np.asarray(specs[-1].origin) + (occupied + 0.5) * specs[-1].voxel_size
+    centres = np.asarray(spec.origin) + (occupied + 0.5) * spec.voxel_size
     write_point_cloud(out / f"{name}_prediction.ply", centres, finest[tuple(occupied.T)])
-    scanned = (inputs[-1][0].numpy() >= 1 - 1e-6).astype(np.uint8) * 8  # drawn in the object colour
-    top_down_comparison(out / f"{name}_prediction.png", scanned, finest, name, ("input scan", "prediction"))
+    drawn = scanned.astype(np.uint8) * 8  # the input in the object colour
+    top_down_comparison(out / f"{name}_prediction.png", drawn, finest, name, ("input scan", "prediction"))
     return {"voxels": int(len(occupied)), "npz": out / f"{name}_prediction.npz"}

@@ -127,7 +127,7 @@ def train(data, out, config: TrainConfig = TrainConfig(), model_config: ModelCon
     return out / "best.pt"
 
 
-def plot_curves(log_path: Path, png: Path) -> None:
+def plot_curves(log_path: Path, png: Path, ylabel: str = "loss (L1 + cross-entropy, all levels)") -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -141,7 +141,7 @@ def plot_curves(log_path: Path, png: Path) -> None:
     if validated:
         axis.plot(*zip(*validated), "o-", label="validation loss")
     axis.set_xlabel("step")
-    axis.set_ylabel("loss (L1 + cross-entropy, all levels)")
+    axis.set_ylabel(ylabel)
     axis.set_yscale("log")
     axis.legend()
     figure.tight_layout()

@@ -1,0 +1,162 @@
+"""Training and running the voxel-CNN baseline on our datasets (`python -m ml train --model voxelcnn`).
+
+A record's scan (scan.ply: points and the class of the face each hit) becomes, on the record's
+finest grid, a density grid and majority labels; cubes are cut around random occupied voxels
+(empty voxels are never trained on or scored, as in the paper), turned by the 8 rotations and
+flips about the vertical. Adam with weight decay 0.001, batches of 256 cubes (their settings).
+"""
+
+import csv
+import json
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from tqdm import tqdm
+
+from dataset_tools.dataset_export import _one_per_cube
+from dataset_tools.ply import read_point_cloud
+
+from . import checkpoints
+from .voxelcnn import VoxelCNN, VoxelCNNConfig, cubes_at, density_grid, majority_labels
+
+KIND = "voxelcnn"
+
+
+@dataclass(frozen=True)
+class VoxelCNNTrainConfig:
+    steps: int = 3000
+    batch_size: int = 256  # paper 3.2
+    learning_rate: float = 1e-3
+    weight_decay: float = 0.001  # paper 3.2
+    val_every: int = 500
+    val_rooms: int = 6  # validation rooms scored densely each time
+    augment: bool = True
+    seed: int = 0
+
+
+@dataclass
+class ScanGrid:
+    """One record's scan on its finest grid."""
+
+    record: str
+    density: np.ndarray  # (x, y, z) float32, log(1 + points)
+    labels: np.ndarray  # (x, y, z) uint8, majority class of the scan's points, 0 where none
+    occupied: np.ndarray  # (n, 3) voxel indices with points
+
+
+def scan_grid(folder: Path) -> ScanGrid:
+    """A record's scan.ply on the record's finest grid (the points are those the export kept:
+    one per 1 cm cube, so a raw point cloud is thinned the same way before its density)."""
+    level = json.loads((folder / "record.json").read_text())["levels"][-1]
+    points, classes = read_point_cloud(folder / "scan.ply")
+    density = density_grid(points, level["origin"], level["voxel_size"], level["shape"])
+    labels = majority_labels(points, classes, level["origin"], level["voxel_size"], level["shape"])
+    return ScanGrid(folder.name, density, labels, np.argwhere(density > 0))
+
+
+def thin_like_export(points: np.ndarray, spacing: float = 0.01) -> np.ndarray:
+    """One point per 1 cm cube, as the export writes scan.ply: densities then mean the same."""
+    kept, _ = _one_per_cube(np.asarray(points, np.float32), np.zeros(len(points), np.uint8), spacing, points.min(axis=0))
+    return kept.astype(np.float64)
+
+
+def records(data: Path, split: str) -> list[Path]:
+    entries = json.loads((data / "dataset.json").read_text())["records"]
+    return [data / r["path"] for r in entries if split == "all" or r["split"] == split]
+
+
+def sample_batch(grids: list[ScanGrid], size: int, rng, augment: bool):
+    """(cubes (b, 1, 21, 21, 21), labels (b,)) around random occupied voxels of random rooms."""
+    rooms = rng.integers(0, len(grids), size)
+    cubes, labels = [], []
+    for room in np.unique(rooms):
+        grid = grids[room]
+        voxels = grid.occupied[rng.integers(0, len(grid.occupied), int((rooms == room).sum()))]
+        cubes.append(cubes_at(grid.density, voxels))
+        labels.append(grid.labels[tuple(voxels.T)])
+    cubes, labels = torch.from_numpy(np.concatenate(cubes)), torch.from_numpy(np.concatenate(labels).astype(np.int64))
+    if augment:  # one of the 8 turns and flips about the vertical (z) axis for the whole batch
+        cubes = torch.rot90(cubes, int(rng.integers(0, 4)), dims=(2, 3))
+        if rng.random() < 0.5:
+            cubes = torch.flip(cubes, dims=(2,))
+    return cubes, labels
+
+
+def classify(model: VoxelCNN, density: np.ndarray) -> np.ndarray:
+    """(x, y, z) uint8 classes of a whole grid in one fully convolutional pass (0 where empty)."""
+    with torch.no_grad():
+        logits = model.dense(torch.from_numpy(density)[None, None])
+    classes = logits[1:].argmax(dim=0).numpy().astype(np.uint8) + 1  # an occupied voxel is never called empty
+    classes[density == 0] = 0
+    return classes
+
+
+def validation_loss(model, grids: list[ScanGrid]) -> float:
+    total, count = 0.0, 0
+    with torch.no_grad():
+        for grid in grids:
+            logits = model.dense(torch.from_numpy(grid.density)[None, None])
+            at = tuple(grid.occupied.T)
+            total += float(F.cross_entropy(logits[(slice(None), *at)].T, torch.from_numpy(grid.labels[at].astype(np.int64)),
+                                           reduction="sum"))
+            count += len(grid.occupied)
+    return total / max(count, 1)
+
+
+def train_voxelcnn(data, out, config: VoxelCNNTrainConfig = VoxelCNNTrainConfig(),
+                   model_config: VoxelCNNConfig = VoxelCNNConfig(), progress: bool = True) -> Path:
+    """Train on `data`/train, validate on `data`/val; best.pt, last.pt (resumed), log.csv, curves.png."""
+    from .train import plot_curves
+
+    data, out = Path(data), Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    torch.manual_seed(config.seed)
+    train_grids = [scan_grid(f) for f in tqdm(records(data, "train"), desc="reading scans", unit="room", disable=not progress)]
+    if not train_grids:
+        raise ValueError(f"{data}: no training records")
+    val_grids = [scan_grid(f) for f in (records(data, "val") or records(data, "train"))[: config.val_rooms]]
+    model = VoxelCNN(model_config)
+    optimizer = torch.optim.Adam(model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
+    step, best = 0, float("inf")
+    if (out / "last.pt").exists():
+        model, state = checkpoints.load(out / "last.pt")
+        optimizer = torch.optim.Adam(model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
+        optimizer.load_state_dict(state["optimizer"])
+        step, best = int(state["step"]), float(state["best_val"])
+    rng = np.random.default_rng([config.seed, step])
+    log_path = out / "log.csv"
+    new_log = not log_path.exists()
+    with open(log_path, "a", newline="") as handle:
+        log = csv.writer(handle)
+        if new_log:
+            log.writerow(["step", "train_loss", "val_loss", "seconds"])
+        bar = tqdm(total=config.steps, initial=step, desc="training voxel CNN", unit="step", disable=not progress)
+        started = time.perf_counter()
+        while step < config.steps:
+            model.train()
+            cubes, labels = sample_batch(train_grids, config.batch_size, rng, config.augment)
+            loss = F.cross_entropy(model(cubes), labels)
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            step += 1
+            bar.update(1)
+            bar.set_postfix(loss=f"{loss.item():.3f}")
+            validate = step % config.val_every == 0 or step == config.steps
+            model.eval()
+            val = validation_loss(model, val_grids) if validate else None
+            log.writerow([step, f"{loss.item():.5f}", f"{val:.5f}" if validate else "", f"{time.perf_counter() - started:.1f}"])
+            if validate:
+                handle.flush()
+                extra = {"kind": KIND, "step": step, "train_config": asdict(config)}
+                if val < best:
+                    best = val
+                    checkpoints.save(out / "best.pt", model, best_val=best, **extra)
+                checkpoints.save(out / "last.pt", model, optimizer, best_val=best, **extra)
+                plot_curves(log_path, out / "curves.png", "loss (cross-entropy)")
+        bar.close()
+    return out / "best.pt"
