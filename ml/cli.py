@@ -65,9 +65,9 @@ def main(argv=None) -> int:
     scoring.add_argument("--truth", help="the room: a dataset record folder or its labeled mesh (.ply)")
     scoring.add_argument("--data", help="instead: score every room of a dataset split through the whole chain")
     scoring.add_argument("--split", choices=["train", "val", "test", "all"], default="test")
-    scoring.add_argument("--labels", choices=["raw", "predicted", "true"], default="predicted",
-                         help="where the labels come from: none (raw scan), the network, or the truth")
-    scoring.add_argument("--checkpoint", help="completion network for --labels predicted (default: the shipped model)")
+    scoring.add_argument("--labels", choices=["raw", "rule", "predicted", "true"], default="predicted",
+                         help="where the labels come from: none (raw scan), the geometric rule, a network, or the truth")
+    scoring.add_argument("--checkpoint", help="network for --labels predicted, completion or voxel CNN (default: the shipped completion model)")
     scoring.add_argument("--out", help="folder for each room's extraction (with --data; default: a temporary one)")
     scoring.add_argument("--json", help="write the figures here")
     rebuild = sub.add_parser("reconstruct", help="scan, complete, extract: rooms with trajectories to structures (Blender's button)")

@@ -184,12 +184,14 @@ def score_layout(layout_path, truth_path) -> dict:
 
 
 
-LABEL_SOURCES = ("raw", "predicted", "true")
+LABEL_SOURCES = ("raw", "rule", "predicted", "true")
 
 
 def score_split(data, split: str, labels: str, out, checkpoint=None, json_path=None) -> dict:
-    """The whole chain over every room of a split: labels from the raw scan (geometry only),
-    the network's prediction or the truth; extract; score. Writes each room's extraction under
+    """The whole chain over every room of a split: labels from the raw scan (none: planes
+    labeled by geometry), the geometric rule on the scan's voxels, a network's prediction (the
+    completion network's completed grid, or the voxel CNN's labeled scan) or the truth;
+    extract; score. Writes each room's extraction under
     `out`; a room whose planes do not close scores 0 and says why."""
     from tqdm import tqdm
 
@@ -211,6 +213,7 @@ def score_split(data, split: str, labels: str, out, checkpoint=None, json_path=N
 
         model, _ = checkpoints.load(checkpoint or DEFAULT_CHECKPOINT)
         model.eval()
+        kind = checkpoints.kind_of(model)
     rooms = []
     for entry in tqdm(records, desc=f"scoring {split} ({labels} labels)", unit="room"):
         folder = data / entry["path"]
@@ -221,6 +224,14 @@ def score_split(data, split: str, labels: str, out, checkpoint=None, json_path=N
             grid = arrays[f"target_class_{level}"]
         elif labels == "raw":
             grid = (arrays[f"surface_{level}"] > 0.5).astype(np.uint8)
+        elif labels == "rule":
+            from .geometric_labels import label_by_rule
+
+            grid = label_by_rule(arrays[f"surface_{level}"] > 0.5, spec["voxel_size"])
+        elif kind == "voxelcnn":
+            from .voxelcnn_train import classify, scan_grid
+
+            grid = classify(model, scan_grid(folder).density)
         else:
             from .data import load_sample
             from .inference import complete

@@ -1,0 +1,77 @@
+"""Three ways to label a scan on the same rooms (issue 7): the completion network, the voxel CNN
+and the geometric rule, scored on the scan's occupied voxels against their majority labels (what
+all three can label), the completion network also on the complete grid; then each one's effect
+on plane extraction, and inference time per room.
+
+Run: .venv/bin/python -m bench.label_comparison --data DATA [--split test]
+"""
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from ml import checkpoints
+from ml.data import RecordDataset
+from ml.geometric_labels import label_by_rule
+from ml.inference import complete
+from ml.metrics import confusion, segmentation, table_2
+from ml.score import score_split
+from ml.voxelcnn_train import classify, scan_grid
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", required=True)
+    parser.add_argument("--split", default="test")
+    parser.add_argument("--completion", default=str(checkpoints.DEFAULT_CHECKPOINT))
+    parser.add_argument("--voxelcnn", default=str(checkpoints.DEFAULT_VOXELCNN))
+    args = parser.parse_args()
+    completion, _ = checkpoints.load(args.completion)
+    voxelcnn, _ = checkpoints.load(args.voxelcnn)
+    completion.eval(), voxelcnn.eval()
+    dataset = RecordDataset(args.data, args.split)
+    size = len(confusion(np.zeros(1), np.zeros(1)))
+    scan_counts = {name: np.zeros((size, size), np.int64) for name in ("completion network", "voxel CNN", "geometric rule")}
+    complete_counts = np.zeros((size, size), np.int64)
+    seconds = dict.fromkeys(scan_counts, 0.0)
+    for index in tqdm(range(len(dataset)), desc="labeling", unit="room"):
+        sample = dataset[index]
+        scan = scan_grid(dataset.folder / dataset.records[index]["path"])
+        occupied = scan.density > 0
+        voxel_size = dataset.voxel_sizes[-1]
+        for name, label in (("completion network", lambda: complete(completion, sample.inputs)[-1][1]),
+                            ("voxel CNN", lambda: classify(voxelcnn, scan.density)),
+                            ("geometric rule", lambda: label_by_rule(occupied, voxel_size))):
+            start = time.perf_counter()
+            classes = label()
+            seconds[name] += time.perf_counter() - start
+            scan_counts[name] += confusion(scan.labels, classes, mask=occupied)
+            if name == "completion network":
+                complete_counts += confusion(sample.classes[-1].numpy(), classes)
+    structures = {}
+    with tempfile.TemporaryDirectory() as scratch:
+        for name, labels, checkpoint in (("completion network", "predicted", args.completion),
+                                         ("voxel CNN", "predicted", args.voxelcnn), ("geometric rule", "rule", None)):
+            structures[name] = score_split(args.data, args.split, labels, Path(scratch) / name.replace(" ", "_"), checkpoint)
+    print(f"{len(dataset)} rooms of {args.data} ({args.split}); scan voxels scored against their majority labels\n")
+    print("| labels by | overall accuracy | mean precision | mean recall | completion IoU (complete grid) | completeness | correctness | seconds per room |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    for name, counts in scan_counts.items():
+        figures = segmentation(counts)
+        mean_precision = np.mean(list(figures["precision"].values()))
+        mean_recall = np.mean(list(figures["recall"].values()))
+        iou = f"{table_2(complete_counts)['completion']['iou']:.3f}" if name == "completion network" else "-"
+        print(f"| {name} | {figures['overall_accuracy']:.3f} | {mean_precision:.3f} | {mean_recall:.3f} | {iou} | "
+              f"{structures[name]['completeness']:.3f} | {structures[name]['correctness']:.3f} | {seconds[name] / len(dataset):.2f} |")
+    for name, counts in scan_counts.items():
+        figures = segmentation(counts)
+        print(f"\n{name}: recall " + ", ".join(f"{k} {v:.2f}" for k, v in figures["recall"].items())
+              + "; precision " + ", ".join(f"{k} {v:.2f}" for k, v in figures["precision"].items()))
+
+
+if __name__ == "__main__":
+    main()

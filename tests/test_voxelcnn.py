@@ -1,0 +1,103 @@
+"""The voxel-CNN baseline: cubes at the borders, the fully convolutional twin, majority labels,
+its metrics, a short real training run and predict on a PLY."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from dataset_tools.classes import FLOOR, NUM_CLASSES, WALL, WINDOW
+from dataset_tools.dataset_export import ExportSettings
+from dataset_tools.export_run import export
+from dataset_tools.house_files import write_house
+from dataset_tools.house_generator import generate_house
+from ml import checkpoints
+from ml.metrics import confusion, segmentation
+from ml.voxelcnn import CUBE, VoxelCNN, VoxelCNNConfig, cubes_at, majority_labels
+from ml.voxelcnn_train import VoxelCNNTrainConfig, train_voxelcnn
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    root = tmp_path_factory.mktemp("voxelcnn")
+    for index, seed in enumerate((6, 7)):
+        write_house(generate_house(seed, poses=12), root / "houses" / f"house_{index:04d}", pictures=False)
+    export(root / "houses", root / "data", ExportSettings(voxel_sizes=(0.2, 0.1, 0.05), tsdf_frames=3, pixel_stride=4))
+    return root / "data"
+
+
+def test_cubes_are_centred_and_zero_padded_at_the_borders():
+    grid = np.arange(5 * 6 * 7, dtype=np.float32).reshape(5, 6, 7) + 1
+    corner, far, middle = cubes_at(grid, np.array([[0, 0, 0], [4, 5, 6], [2, 3, 3]]))[:, 0]
+    half = CUBE // 2
+    assert corner.shape == (CUBE, CUBE, CUBE)
+    assert corner[half, half, half] == grid[0, 0, 0] and far[half, half, half] == grid[4, 5, 6]
+    assert (corner[:half] == 0).all() and (corner[:, :half] == 0).all() and (corner[:, :, :half] == 0).all()
+    assert np.array_equal(corner[half:half + 5, half:half + 6, half:half + 7], grid)
+    assert (far[half + 1:] == 0).all() and np.array_equal(far[half - 4:half + 1, half - 5:half + 1, half - 6:half + 1], grid)
+    assert np.array_equal(middle[half - 2:half + 3, half - 3:half + 3, half - 3:half + 4], grid)
+    assert corner.sum() == middle.sum() == far.sum() == grid.sum(), "every cube holds the whole small grid, nothing more"
+
+
+def test_the_fully_convolutional_twin_gives_each_cubes_answer():
+    torch.manual_seed(0)
+    model = VoxelCNN(VoxelCNNConfig(channels=(8, 8, 16, 16))).eval()
+    rng = np.random.default_rng(0)
+    density = (rng.random((13, 17, 9)) * (rng.random((13, 17, 9)) > 0.6)).astype(np.float32)  # odd sizes on purpose
+    voxels = np.argwhere(np.ones(density.shape, bool))
+    with torch.no_grad():
+        dense = model.dense(torch.from_numpy(density)[None, None])
+        one_by_one = model(torch.from_numpy(cubes_at(density, voxels)))
+    assert dense.shape == (NUM_CLASSES, 13, 17, 9)
+    assert torch.allclose(dense[:, voxels[:, 0], voxels[:, 1], voxels[:, 2]].T, one_by_one, atol=1e-5)
+
+
+def test_majority_labels_per_voxel():
+    points = np.array([[0.01, 0.01, 0.01], [0.02, 0.02, 0.02], [0.03, 0.01, 0.04],  # voxel 0: wall, wall, window
+                       [0.06, 0.01, 0.01], [0.07, 0.02, 0.01]])  # voxel (1, 0, 0): a tie, floor against wall
+    classes = np.array([WALL, WALL, WINDOW, WALL, FLOOR])
+    labels = majority_labels(points, classes, (0, 0, 0), 0.05, (2, 2, 1))
+    assert labels[0, 0, 0] == WALL and labels[1, 0, 0] == FLOOR, "a tie goes to the lower id"
+    assert labels[0, 1, 0] == 0 and labels[1, 1, 0] == 0, "no points, no label"
+
+
+def test_segmentation_metrics_by_hand():
+    true = np.array([0, 1, 1, 1, 6, 6, 6, 6, 4])
+    predicted = np.array([6, 1, 1, 6, 6, 6, 6, 0, 6])
+    results = segmentation(confusion(true, predicted))
+    # labeled voxels: 8 (the empty one does not count); correct: floor 2, wall 3
+    assert results["overall_accuracy"] == pytest.approx(5 / 8)
+    assert results["recall"]["floor"] == pytest.approx(2 / 3) and results["recall"]["wall"] == pytest.approx(3 / 4)
+    assert results["precision"]["floor"] == 1.0 and results["precision"]["wall"] == pytest.approx(3 / 5)
+    assert results["recall"]["window"] == 0.0 and "window" not in results["precision"], "never predicted: no precision"
+
+
+def test_short_training_run_lowers_the_loss_and_predicts_on_a_ply(dataset, tmp_path):
+    config = VoxelCNNTrainConfig(steps=40, batch_size=64, val_every=20, val_rooms=2)
+    best = train_voxelcnn(dataset, tmp_path / "run", config, VoxelCNNConfig(channels=(8, 16, 16, 16)), progress=False)
+    rows = [line.split(",") for line in (tmp_path / "run" / "log.csv").read_text().splitlines()[1:]]
+    losses = [float(r[1]) for r in rows]
+    assert np.mean(losses[-10:]) < np.mean(losses[:10])
+    state = torch.load(best, map_location="cpu", weights_only=True)
+    assert state["kind"] == "voxelcnn" and state["config"]["channels"] == [8, 16, 16, 16]
+    model, _ = checkpoints.load(best)
+    assert checkpoints.kind_of(model) == "voxelcnn"
+    scan = sorted((dataset / "records").iterdir())[0] / "scan.ply"
+    done = subprocess.run([sys.executable, "-m", "ml", "predict", str(scan), "--checkpoint", str(best), "--out", str(tmp_path / "p")],
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    with np.load(tmp_path / "p" / "scan_prediction.npz", allow_pickle=False) as arrays:
+        classes = arrays["class_2"]
+        assert float(arrays["voxel_size_2"]) == 0.05
+    assert (classes > 0).sum() > 1000, "every scanned voxel gets a class"
+    evaluation = subprocess.run([sys.executable, "-m", "ml", "evaluate", "--data", str(dataset), "--checkpoint", str(best),
+                                 "--split", "all", "--json", str(tmp_path / "e.json")], capture_output=True, text=True)
+    assert evaluation.returncode == 0, evaluation.stderr
+    assert "overall accuracy" in evaluation.stdout
+    import json
+
+    figures = json.loads((tmp_path / "e.json").read_text())
+    assert {"completion", "class_iou", "mean_iou", "overall_accuracy", "precision", "recall"} <= set(figures)
+    assert 0 <= figures["overall_accuracy"] <= 1 and figures["model"] == "voxelcnn"
