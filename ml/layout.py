@@ -11,6 +11,8 @@ sides (lines run across the whole box), which is what makes the mesh watertight.
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from dataset_tools.classes import CEILING, FLOOR, SLANTED_CEILING, WALL
@@ -170,14 +172,7 @@ def _room_behind_walls(kept, xy, walls, points, voxel_size):
     for k, (cell, _, _) in enumerate(kept):
         for edge in _edges(cell):
             owner[edge] = k
-    parent = list(range(len(kept)))
-
-    def find(i):
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
+    joined = []
     for (v, w), k in owner.items():
         other = owner.get((w, v))
         if other is None or other < k:
@@ -186,12 +181,17 @@ def _room_behind_walls(kept, xy, walls, points, voxel_size):
         samples = xy[v] + np.linspace(0, 1, max(2, int(length / voxel_size)))[:, None] * (xy[w] - xy[v])
         lined = 0.0 if tree is None else np.mean(np.isfinite(tree.query(samples, distance_upper_bound=1.5 * voxel_size)[0]))
         if lined < WALL_PARTS:
-            parent[find(k)] = find(other)
-    area = {}
-    for k, (cell, _, _) in enumerate(kept):
-        area[find(k)] = area.get(find(k), 0.0) + _area(xy[cell])
-    biggest = max(area, key=area.get)
-    return [entry for k, entry in enumerate(kept) if find(k) == biggest]
+            joined.append((k, other))
+    part = _components(len(kept), joined)
+    area = np.bincount(part, weights=[_area(xy[cell]) for cell, _, _ in kept])
+    return [entry for k, entry in enumerate(kept) if part[k] == np.argmax(area)]
+
+
+def _components(count: int, pairs) -> np.ndarray:
+    """(count,) component number of each item, items linked by `pairs`."""
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(count, count))
+    return connected_components(graph, directed=False)[1]
 
 
 def _check_closed(kept, cells, xy, low, high):
@@ -316,26 +316,16 @@ def _merge(faces):
 
 def _connected(polygons):
     """Groups (lists of indices) of polygons linked by shared edges."""
-    parent = list(range(len(polygons)))
-
-    def find(i):
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    seen = {}
+    seen, pairs = {}, []
     for index, polygon in enumerate(polygons):
         for edge in _edges(polygon):
             key = tuple(sorted(edge))
             if key in seen:
-                parent[find(index)] = find(seen[key])
+                pairs.append((index, seen[key]))
             else:
                 seen[key] = index
-    groups = {}
-    for index in range(len(polygons)):
-        groups.setdefault(find(index), []).append(index)
-    return list(groups.values())
+    part = _components(len(polygons), pairs)
+    return [np.flatnonzero(part == p).tolist() for p in np.unique(part)]
 
 
 def _boundary_loop(polygons):

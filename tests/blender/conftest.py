@@ -28,3 +28,15 @@ def sample_room(empty_file):
     bpy.ops.pstruct.add_sample_room(seed=0)
     select(bpy.data.objects)
     return bpy.data.collections["Room 0"]
+
+
+TOOLKIT_PYTHON = Path(__file__).resolve().parents[2] / ".venv" / "bin" / "python"  # the toolkit's own environment (make install)
+
+
+@pytest.fixture
+def toolkit(empty_file):
+    """The add-on's Toolkit Python preference pointed at this checkout's .venv for one test."""
+    preferences = bpy.context.preferences.addons[EXTENSION_MODULE].preferences
+    preferences.toolkit_python = str(TOOLKIT_PYTHON)
+    yield preferences
+    preferences.toolkit_python = ""

@@ -8,22 +8,13 @@ import bpy
 import numpy as np
 import pytest
 
-from conftest import EXTENSION_MODULE
+from conftest import TOOLKIT_PYTHON
 from dataset_tools.house_files import write_house
 from dataset_tools.house_generator import generate_house
 from scene_helpers import fingerprint
 
 ROOT = Path(__file__).resolve().parents[2]
-TOOLKIT_PYTHON = ROOT / ".venv" / "bin" / "python"  # the toolkit's own environment (make install)
 OPTIONS = ["--voxel-sizes", "0.4", "0.2", "0.1", "--pixel-stride", "4"]
-
-
-@pytest.fixture
-def toolkit(empty_file):
-    preferences = bpy.context.preferences.addons[EXTENSION_MODULE].preferences
-    preferences.toolkit_python = str(TOOLKIT_PYTHON)
-    yield preferences
-    preferences.toolkit_python = ""
 
 
 def read(folder: Path):

@@ -11,11 +11,10 @@ import bpy
 import numpy as np
 import pytest
 
-from conftest import EXTENSION_MODULE
+from conftest import TOOLKIT_PYTHON
 from scene_helpers import labels_of, select
 
 ROOT = Path(__file__).resolve().parents[2]
-TOOLKIT_PYTHON = ROOT / ".venv" / "bin" / "python"
 MAKE_ROOM = """
 import sys
 sys.path.insert(0, "tests")
@@ -145,14 +144,6 @@ def test_prediction_imports_as_labeled_points(empty_file, tmp_path):
     with pytest.raises(RuntimeError, match="not a readable prediction npz"):
         bpy.ops.pstruct.import_prediction(filepath=str(broken))
     assert len(bpy.data.objects) == count
-
-
-@pytest.fixture
-def toolkit(empty_file):
-    preferences = bpy.context.preferences.addons[EXTENSION_MODULE].preferences
-    preferences.toolkit_python = str(TOOLKIT_PYTHON)
-    yield preferences
-    preferences.toolkit_python = ""
 
 
 def test_one_click_reconstruct_of_a_generated_room(toolkit):
