@@ -147,19 +147,15 @@ class PSTRUCT_OT_export_structures(bpy.types.Operator, ExportHelper):
         if path.exists() and not self.overwrite:
             self.report({'ERROR'}, f"{path} exists; tick Overwrite to replace it")
             return {'CANCELLED'}
-        planes, every_vertex = [], []
-        for obj in objects:
-            vertices, polygons, face_labels = structure_objects.read_faces(obj)
-            planes += planes_from_faces(vertices, polygons, face_labels)
-            every_vertex.append(vertices)
+        faces = [structure_objects.read_faces(obj) for obj in objects]
+        planes = [plane for vertices, polygons, face_labels in faces for plane in planes_from_faces(vertices, polygons, face_labels)]
         for k, plane in enumerate(planes):
             plane["id"] = k
         layout_name = None
         if len(objects) == 1 and _closed(objects[0].data):
             layout_name = path.with_name(path.stem + "_layout.ply").name
-            vertices, polygons, face_labels = structure_objects.read_faces(objects[0])
-            write_polygon_mesh(path.parent / layout_name, vertices, polygons, face_labels, comment=f"edited in {bpy.data.filepath or 'Blender'}")
-        every_vertex = np.concatenate(every_vertex)
+            write_polygon_mesh(path.parent / layout_name, *faces[0], comment=f"edited in {bpy.data.filepath or 'Blender'}")
+        every_vertex = np.concatenate([vertices for vertices, _, _ in faces])
         write_planes_json(path, planes, bpy.data.filepath or "Blender", None, (every_vertex.min(axis=0), every_vertex.max(axis=0)),
                           layout_name, None if layout_name else "exported from separate objects; no closed layout")
         self.report({'INFO'}, f"Wrote {len(planes)} planes to {path.name}" + (f" and {layout_name}" if layout_name else ""))

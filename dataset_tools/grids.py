@@ -140,6 +140,20 @@ def priority_vote(points: np.ndarray, labels: np.ndarray, spec: GridSpec) -> np.
     return (best & 0xFF).astype(np.uint8).reshape(spec.shape)
 
 
+def majority_vote(points: np.ndarray, labels: np.ndarray, spec: GridSpec) -> np.ndarray:
+    """uint8 grid of the most common class among the points in each voxel (ties to the lower
+    id; 0 where none): the voxel-CNN paper's rule, beside our priority vote."""
+    ijk, inside = spec.indices(points)
+    flat = np.ravel_multi_index(tuple(ijk[inside].T), spec.shape)
+    occupied, inverse = np.unique(flat, return_inverse=True)
+    labels = np.asarray(labels)[inside].astype(np.int64)
+    votes = np.zeros((len(occupied), int(labels.max(initial=0)) + 1), np.int64)
+    np.add.at(votes, (inverse.reshape(-1), labels), 1)
+    grid = np.zeros(spec.voxel_count, np.uint8)
+    grid[occupied] = votes.argmax(axis=1)
+    return grid.reshape(spec.shape)
+
+
 def sample_surface(triangles: np.ndarray, labels: np.ndarray, spacing: float, seed: int):
     """Points on the triangles, about one per spacing^2 of area (at least one per triangle),
     with their labels. Order-independent: triangles are sorted first, so the same mesh in any

@@ -12,12 +12,13 @@ import numpy as np
 from scipy.ndimage import binary_closing, binary_dilation, binary_fill_holes
 
 from dataset_tools.classes import BY_ID, CEILING, FLOOR, PERMANENT_IDS, SLANTED_CEILING, WINDOW
+from dataset_tools.grids import GridSpec, majority_vote
 from dataset_tools.predictions import PredictionError, read_prediction
 from dataset_tools.ply import PlyError, read_point_cloud, write_polygon_mesh
 from dataset_tools.structures import class_name, write_planes_json
 
 from .layout import Layout, LayoutError, build_layout
-from .planes import Plane, PlaneSettings, extract_planes, orient_into_room
+from .planes import Plane, PlaneSettings, extract_planes, orient_into_room, plane_basis
 
 VOXEL_SIZE = 0.05  # m: point clouds are voxelized at the dataset's finest level first
 
@@ -61,12 +62,11 @@ def voxelize(points: np.ndarray, classes: np.ndarray, voxel_size: float) -> tupl
     """One point per occupied voxel (its centre) with the majority class of its points."""
     if len(points) == 0:
         return np.zeros((0, 3)), np.zeros(0, np.int64)
-    cells = np.floor(points / voxel_size).astype(np.int64)
-    unique, inverse = np.unique(cells, axis=0, return_inverse=True)
-    inverse = inverse.reshape(-1)
-    votes = np.zeros((len(unique), int(classes.max()) + 1), np.int64)
-    np.add.at(votes, (inverse, classes), 1)
-    return (unique + 0.5) * voxel_size, votes.argmax(axis=1)
+    low = np.floor(points.min(axis=0) / voxel_size) * voxel_size
+    spec = GridSpec(tuple(low), voxel_size, tuple(np.floor((points.max(axis=0) - low) / voxel_size).astype(int) + 1))
+    ijk, _ = spec.indices(points)
+    occupied = np.unique(ijk, axis=0)
+    return low + (occupied + 0.5) * voxel_size, majority_vote(points, classes, spec)[tuple(occupied.T)].astype(np.int64)
 
 
 def floor_area(planes: list[Plane], points: np.ndarray, voxel_size: float):
@@ -124,12 +124,8 @@ def boundary_polygon(plane: Plane, inliers: np.ndarray) -> np.ndarray:
     from the side the normal points to."""
     from scipy.spatial import ConvexHull, QhullError
 
-    n = plane.normal
-    u = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
-    u /= np.linalg.norm(u)
-    w = np.cross(n, u)
-    projected = inliers - np.outer(inliers @ n - plane.offset, n)
-    flat = projected @ np.column_stack([u, w])
+    projected = inliers - np.outer(inliers @ plane.normal - plane.offset, plane.normal)
+    flat = projected @ plane_basis(plane.normal)
     try:
         ring = ConvexHull(flat).vertices
     except QhullError:  # all on a line

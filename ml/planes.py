@@ -123,13 +123,19 @@ def _score(points, normals, among, normal, offset, band, cos_normal) -> float:
     return float((np.clip(1 - distance**2, 0, None) * (np.abs(normals[among] @ normal) > cos_normal)).sum())
 
 
+def plane_basis(normal: np.ndarray) -> np.ndarray:
+    """(3, 2): two orthonormal directions in the plane of `normal`, (u, n x u) counter-clockwise
+    seen from the side the normal points to."""
+    u = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
+    u /= np.linalg.norm(u)
+    return np.column_stack([u, np.cross(normal, u)])
+
+
 def _is_surface(points: np.ndarray, normal: np.ndarray, voxel_size: float) -> bool:
     """Whether inliers cover an area rather than lines: the voxels along the edge where two
     planes meet have blended normals, are left over by both, and line up with a plane at 45
     degrees. On a raster in the plane a surface survives a 3 x 3 erosion; lines do not."""
-    u = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
-    u /= np.linalg.norm(u)
-    cells = np.floor(points @ np.column_stack([u, np.cross(normal, u)]) / (1.5 * voxel_size)).astype(int)
+    cells = np.floor(points @ plane_basis(normal) / (1.5 * voxel_size)).astype(int)
     cells -= cells.min(axis=0)
     raster = np.zeros(cells.max(axis=0) + 1, dtype=bool)
     raster[tuple(cells.T)] = True

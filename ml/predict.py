@@ -42,6 +42,13 @@ def encode_points(points: np.ndarray, settings: ExportSettings = ExportSettings(
     return model_inputs(channels, occupied, settings.d_max), specs
 
 
+def record_specs(folder: Path) -> list[GridSpec]:
+    """A record's grids, coarse to fine, from its record.json."""
+    import json
+
+    return [GridSpec(tuple(l["origin"]), l["voxel_size"], tuple(l["shape"])) for l in json.loads((folder / "record.json").read_text())["levels"]]
+
+
 def predict(source, checkpoint, out, budget: int = DEFAULT_BUDGET) -> dict:
     source, out = Path(source), Path(out)
     model, _ = checkpoints.load(checkpoint)
@@ -49,12 +56,8 @@ def predict(source, checkpoint, out, budget: int = DEFAULT_BUDGET) -> dict:
     if checkpoints.kind_of(model) == "voxelcnn":
         return _predict_voxelcnn(model, source, out)
     if source.is_dir() and (source / "record.json").exists():
-        import json
-
         sample = load_sample(source)
-        inputs = sample.inputs
-        specs = [GridSpec(tuple(l["origin"]), l["voxel_size"], tuple(l["shape"])) for l in json.loads((source / "record.json").read_text())["levels"]]
-        name = sample.record
+        inputs, specs, name = sample.inputs, record_specs(source), sample.record
     else:
         inputs, specs = encode_points(read_points(source))
         name = source.stem
@@ -76,11 +79,9 @@ def _predict_voxelcnn(model, source: Path, out: Path) -> dict:
     from .voxelcnn_train import classify, scan_grid, thin_like_export
 
     if source.is_dir() and (source / "record.json").exists():
-        import json
-
-        levels = json.loads((source / "record.json").read_text())["levels"]
-        spec = GridSpec(tuple(levels[-1]["origin"]), levels[-1]["voxel_size"], tuple(levels[-1]["shape"]))
-        density, name, level = scan_grid(source).density, source.name, len(levels) - 1
+        specs = record_specs(source)
+        spec, level = specs[-1], len(specs) - 1
+        density, name = scan_grid(source).density, source.name
     else:
         points = read_points(source)
         if len(points) == 0:

@@ -74,19 +74,6 @@ def density_grid(points: np.ndarray, origin, voxel_size: float, shape) -> np.nda
     return np.log1p(counts)
 
 
-def majority_labels(points: np.ndarray, classes: np.ndarray, origin, voxel_size: float, shape) -> np.ndarray:
-    """(x, y, z) uint8: each voxel the most common class of its points (their rule; ties to the
-    lower id), 0 where it has none."""
-    index = np.floor((np.asarray(points, float) - np.asarray(origin)) / voxel_size).astype(np.int64)
-    inside = ((index >= 0) & (index < np.asarray(shape))).all(axis=1)
-    flat = np.ravel_multi_index(tuple(index[inside].T), tuple(shape))
-    votes = np.zeros((int(np.prod(shape)), NUM_CLASSES), np.int32)
-    np.add.at(votes, (flat, np.asarray(classes)[inside].astype(np.int64)), 1)
-    labels = votes.argmax(axis=1).astype(np.uint8)
-    labels[votes.sum(axis=1) == 0] = 0
-    return labels.reshape(tuple(shape))
-
-
 def cubes_at(density: np.ndarray, voxels: np.ndarray) -> np.ndarray:
     """(n, 1, 21, 21, 21) float32: the cube centred on each of `voxels` ((n, 3) indices),
     zero-padded where it reaches past the grid's border."""

@@ -18,10 +18,11 @@ import torch.nn.functional as F
 from tqdm import tqdm
 
 from dataset_tools.dataset_export import _one_per_cube
+from dataset_tools.grids import majority_vote
 from dataset_tools.ply import read_point_cloud
 
 from . import checkpoints
-from .voxelcnn import VoxelCNN, VoxelCNNConfig, cubes_at, density_grid, majority_labels
+from .voxelcnn import VoxelCNN, VoxelCNNConfig, cubes_at, density_grid
 
 KIND = "voxelcnn"
 
@@ -51,10 +52,12 @@ class ScanGrid:
 def scan_grid(folder: Path) -> ScanGrid:
     """A record's scan.ply on the record's finest grid (the points are those the export kept:
     one per 1 cm cube, so a raw point cloud is thinned the same way before its density)."""
-    level = json.loads((folder / "record.json").read_text())["levels"][-1]
+    from .predict import record_specs
+
+    spec = record_specs(folder)[-1]
     points, classes = read_point_cloud(folder / "scan.ply")
-    density = density_grid(points, level["origin"], level["voxel_size"], level["shape"])
-    labels = majority_labels(points, classes, level["origin"], level["voxel_size"], level["shape"])
+    density = density_grid(points, spec.origin, spec.voxel_size, spec.shape)
+    labels = majority_vote(points, classes, spec)
     return ScanGrid(folder.name, density, labels, np.argwhere(density > 0))
 
 

@@ -11,11 +11,12 @@ import torch
 from dataset_tools.classes import FLOOR, NUM_CLASSES, WALL, WINDOW
 from dataset_tools.dataset_export import ExportSettings
 from dataset_tools.export_run import export
+from dataset_tools.grids import GridSpec, majority_vote
 from dataset_tools.house_files import write_house
 from dataset_tools.house_generator import generate_house
 from ml import checkpoints
 from ml.metrics import confusion, segmentation
-from ml.voxelcnn import CUBE, VoxelCNN, VoxelCNNConfig, cubes_at, majority_labels
+from ml.voxelcnn import CUBE, VoxelCNN, VoxelCNNConfig, cubes_at
 from ml.voxelcnn_train import VoxelCNNTrainConfig, train_voxelcnn
 
 
@@ -58,7 +59,7 @@ def test_majority_labels_per_voxel():
     points = np.array([[0.01, 0.01, 0.01], [0.02, 0.02, 0.02], [0.03, 0.01, 0.04],  # voxel 0: wall, wall, window
                        [0.06, 0.01, 0.01], [0.07, 0.02, 0.01]])  # voxel (1, 0, 0): a tie, floor against wall
     classes = np.array([WALL, WALL, WINDOW, WALL, FLOOR])
-    labels = majority_labels(points, classes, (0, 0, 0), 0.05, (2, 2, 1))
+    labels = majority_vote(points, classes, GridSpec((0, 0, 0), 0.05, (2, 2, 1)))
     assert labels[0, 0, 0] == WALL and labels[1, 0, 0] == FLOOR, "a tie goes to the lower id"
     assert labels[0, 1, 0] == 0 and labels[1, 1, 0] == 0, "no points, no label"
 
