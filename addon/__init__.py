@@ -8,11 +8,12 @@ Blender as it was.
 import bpy
 from bpy.app.handlers import persistent
 
-from . import dataset_operator, house_operators, operators, palette, reconstruct_operator, structure_operators, ui
+from . import (dataset_operator, floor_plan_operator, house_operators, operators, palette, reconstruct_operator, structure_operators,
+               ui)
 
 CLASSES = (palette.CLASSES_TO_REGISTER + operators.CLASSES_TO_REGISTER + house_operators.CLASSES_TO_REGISTER
            + dataset_operator.CLASSES_TO_REGISTER + structure_operators.CLASSES_TO_REGISTER
-           + reconstruct_operator.CLASSES_TO_REGISTER + ui.CLASSES_TO_REGISTER)
+           + floor_plan_operator.CLASSES_TO_REGISTER + reconstruct_operator.CLASSES_TO_REGISTER + ui.CLASSES_TO_REGISTER)
 
 
 @persistent

@@ -63,6 +63,7 @@ class PSTRUCT_PT_palette(bpy.types.Panel):
         row.operator("pstruct.reconstruct", icon='MOD_BUILD')
         row.operator("pstruct.import_structures", text="", icon='IMPORT')
         row.operator("pstruct.export_structures", text="", icon='EXPORT')
+        layout.operator("pstruct.import_floor_plan", icon='HOME')
 
         if active is not None:
             header, body = layout.panel("pstruct_class_details", default_closed=True)
@@ -117,6 +118,7 @@ CLASSES_TO_REGISTER = (PSTRUCT_UL_classes, PSTRUCT_PT_palette, PSTRUCT_MT_class_
 def _draw_import(self, context):
     self.layout.operator("pstruct.import_prediction", text="Labeled Prediction (.npz, .ply)")
     self.layout.operator("pstruct.import_structures", text="Permanent Structures (planes.json)")
+    self.layout.operator("pstruct.import_floor_plan", text="Floor Plan (floor_plan.json)")
 
 
 def _draw_export(self, context):

@@ -12,7 +12,7 @@ import numpy as np
 import torch
 
 from ml import checkpoints
-from ml.voxelcnn import cubes_at
+from ml.voxelcnn import cubes_at, input_channels
 from ml.voxelcnn_train import classify, scan_grid
 
 
@@ -29,11 +29,12 @@ def main() -> None:
     dense = classify(model, grid.density)
     dense_s = time.perf_counter() - start
     start = time.perf_counter()
+    inputs = input_channels(grid.density, model.config.height)
     cubes = np.zeros(len(grid.occupied), np.uint8)
     with torch.no_grad():
         for first in range(0, len(grid.occupied), args.batch):
             chunk = grid.occupied[first:first + args.batch]
-            cubes[first:first + len(chunk)] = model(torch.from_numpy(cubes_at(grid.density, chunk)))[:, 1:].argmax(1).numpy() + 1
+            cubes[first:first + len(chunk)] = model(torch.from_numpy(cubes_at(inputs, chunk)))[:, 1:].argmax(1).numpy() + 1
     cubes_s = time.perf_counter() - start
     agree = np.mean(dense[tuple(grid.occupied.T)] == cubes)
     print(f"{grid.record}: grid {grid.density.shape}, {len(grid.occupied)} occupied voxels")

@@ -3,14 +3,16 @@ check auto-label against its true labels, save it, render each storey, export it
 dataset with the add-on's one-click export, then complete and label every room's scan with the
 shipped default model and compare it with the truth; finally extract each room's permanent
 structures from the raw scan, the prediction and the true labels, score them, and bring the
-predicted ones into the .blend as editable structures.
+predicted ones into the .blend as editable structures; and make the house's floor plan with
+ArrangementNet, score it against the generator's footprints and import it into the .blend.
 
 Outputs in demo/out/: house.blend (the house, trajectories embedded as cameras),
 house_storey_<k>.png (class colours, trajectories in magenta), dataset/ (one record per room),
 record_slices/ (PNG slices of one record's input and target) and prediction/ (per room a
 top-down picture of target vs prediction, the confusion matrix, results.md), structures/ (per
 label source and room: planes.json, layout.ply, planes.png), structures_storey_<k>.png (truth
-beside the reconstruction) and report.md (the scores).
+beside the reconstruction), floor_plan/ (floor_plan.json, model.ply, floor_plan.png) and
+report.md (the scores).
 """
 
 import shutil
@@ -26,8 +28,10 @@ from dataset_tools.house_generator import generate_house
 from dataset_tools.inspect import describe
 from dataset_tools.mesh import face_normals_and_areas
 from dataset_tools.record_pictures import write_slices
-from ml.checkpoints import DEFAULT_CHECKPOINT
+from ml.checkpoints import DEFAULT_ARRANGEMENT, DEFAULT_CHECKPOINT
 from ml.evaluate import evaluate
+from ml.floor_plan_metrics import add_counts, precision_recall, storey_counts
+from ml.floor_plan_predict import predict_floor_plan
 from ml.metrics import markdown
 from ml.score import LABEL_SOURCES, score_split
 from tools import blender_session
@@ -80,10 +84,18 @@ def main() -> int:
     structures = OUT / "structures"
     shutil.rmtree(structures, ignore_errors=True)
     scores = {labels: score_split(dataset, "all", labels, structures / labels) for labels in LABEL_SOURCES}
-    write_text(OUT / "report.md", report(scores))
     print(report(scores))
     print("Importing the reconstructed structures into the .blend (pstruct.import_structures)...")
     pictures = import_and_render(bpy, house, structures / "predicted", scores["predicted"]["rooms"])
+    print("Floor plans of the house with ArrangementNet (python -m ml predict --checkpoint ml/models/arrangement.pt)...")
+    plan_folder = OUT / "floor_plan"
+    shutil.rmtree(plan_folder, ignore_errors=True)
+    plan = predict_floor_plan(dataset, DEFAULT_ARRANGEMENT, plan_folder, storey=house.name)
+    plan_scores = floor_plan_scores(plan["path"], generate_house(SEED))
+    write_text(OUT / "report.md", report(scores) + "\n" + plan_scores)
+    print(plan_scores)
+    bpy.ops.pstruct.import_floor_plan(filepath=str(plan["path"]))
+    pictures.append(plan_folder / "floor_plan.png")
     bpy.ops.wm.save_as_mainfile(filepath=str(blend))
     shutil.rmtree(user_dir, ignore_errors=True)
     print("Wrote " + ", ".join(str(p.relative_to(ROOT)) for p in [blend, *written, dataset, *slices, prediction, structures,
@@ -147,6 +159,27 @@ def report(scores: dict) -> str:
             cells.append(f"{entry['completeness']:.3f} / {entry['correctness']:.3f}" + (" (no layout)" if "problem" in entry else ""))
         lines.append(f"| {room['record']} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def floor_plan_scores(path: Path, house) -> str:
+    """report.md's floor-plan section: the predicted rooms against the generator's footprints."""
+    from dataset_tools.floor_plans import read_floor_plan
+
+    features = read_floor_plan(path)["features"]
+    total, lines = {}, []
+    for index in house.storeys():
+        truth = [np.asarray(r.layout["footprint"], float) for r in house.rooms if r.storey == index]
+        rooms = [np.asarray(f["geometry"]["coordinates"][0], float)[:-1] for f in features
+                 if f["properties"]["kind"] == "room" and f["properties"]["storey"] == index]
+        counts = storey_counts(rooms, truth)
+        add_counts(total, counts)
+        lines.append(f"| storey {index} | {len(truth)} | {len(rooms)} | {counts['room'][0]} | {counts['corner'][0]} of {counts['corner'][2]} |")
+    figures = precision_recall(total)
+    summary = ", ".join(f"{k} {figures[k]['precision']:.2f} / {figures[k]['recall']:.2f}" for k in ("room", "corner", "angle"))
+    return "\n".join(["# Demo house: floor plan (ArrangementNet, true walls) against the generator's footprints", "",
+                      f"Precision / recall: {summary} (docs/floor-plans.md explains the measures).", "",
+                      "| storey | true rooms | predicted rooms | rooms matched | corners matched |", "|---|---:|---:|---:|---:|",
+                      *lines]) + "\n"
 
 
 def print_auto_label_check(house) -> None:

@@ -12,6 +12,7 @@ from .model import CompletionNetwork, ModelConfig
 
 DEFAULT_CHECKPOINT = Path(__file__).parent / "models" / "completion.pt"  # shipped; docs/results.md says how it was trained
 DEFAULT_VOXELCNN = Path(__file__).parent / "models" / "voxelcnn.pt"  # the baseline, likewise
+DEFAULT_ARRANGEMENT = Path(__file__).parent / "models" / "arrangement.pt"  # floor plans (ArrangementNet), likewise
 
 
 def class_table() -> list[dict]:
@@ -41,6 +42,10 @@ def load(path, map_location="cpu"):
 
             config = dict(state["config"])
             model = VoxelCNN(VoxelCNNConfig(**{**config, "channels": tuple(config["channels"])}))
+        elif kind == "arrangement":
+            from .arrangement_net import ArrangementNet, ArrangementNetConfig
+
+            model = ArrangementNet(ArrangementNetConfig(**state["config"]))
         else:
             model = CompletionNetwork(ModelConfig(**state["config"]))
         model.load_state_dict(state["model"])
@@ -51,5 +56,5 @@ def load(path, map_location="cpu"):
 
 
 def kind_of(model) -> str:
-    """completion or voxelcnn: which network a loaded checkpoint holds."""
-    return "voxelcnn" if type(model).__name__ == "VoxelCNN" else "completion"
+    """completion, voxelcnn or arrangement: which network a loaded checkpoint holds."""
+    return {"VoxelCNN": "voxelcnn", "ArrangementNet": "arrangement"}.get(type(model).__name__, "completion")

@@ -3,28 +3,40 @@
 import argparse
 import sys
 
-from .checkpoints import DEFAULT_CHECKPOINT
+from .arrangement_train import WALL_SOURCES, ArrangementTrainConfig
+from .checkpoints import DEFAULT_ARRANGEMENT, DEFAULT_CHECKPOINT, DEFAULT_VOXELCNN
 from .inference import DEFAULT_BUDGET
 from .model import ModelConfig
 from .train import TrainConfig, train
+from .voxelcnn import VoxelCNNConfig
 from .voxelcnn_train import VoxelCNNTrainConfig
+
+
+MODELS = ["completion", "voxelcnn", "arrangement"]
+DEFAULTS = {"completion": DEFAULT_CHECKPOINT, "voxelcnn": DEFAULT_VOXELCNN, "arrangement": DEFAULT_ARRANGEMENT}
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m ml", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    command = sub.add_parser("train", help="train the completion network (or the voxel-CNN baseline) on a dataset")
-    command.add_argument("--model", choices=["completion", "voxelcnn"], default="completion",
-                         help="the completion network (default) or the voxel-CNN baseline (docs/voxelcnn.md)")
+    command = sub.add_parser("train", help="train the completion network (or the voxel-CNN baseline, or ArrangementNet) on a dataset")
+    command.add_argument("--model", choices=MODELS, default="completion",
+                         help="the completion network (default), the voxel-CNN baseline (docs/voxelcnn.md) or ArrangementNet "
+                              "for floor plans (docs/floor-plans.md)")
     command.add_argument("--data", required=True, help="dataset folder (dataset.json)")
     command.add_argument("--out", required=True, help="run folder: checkpoints, log.csv, curves.png (resumed if present)")
-    defaults, baseline = TrainConfig(), VoxelCNNTrainConfig()
-    command.add_argument("--steps", type=int, help=f"default {defaults.steps} (voxelcnn: {baseline.steps})")
-    command.add_argument("--batch-size", type=int, help=f"default {defaults.batch_size} (voxelcnn: {baseline.batch_size} cubes)")
-    command.add_argument("--learning-rate", type=float, help=f"default {defaults.learning_rate} (voxelcnn: {baseline.learning_rate})")
-    command.add_argument("--val-every", type=int, help=f"default {defaults.val_every} (voxelcnn: {baseline.val_every})")
+    defaults, baseline, plans = TrainConfig(), VoxelCNNTrainConfig(), ArrangementTrainConfig()
+    command.add_argument("--steps", type=int, help=f"default {defaults.steps} (voxelcnn: {baseline.steps}, arrangement: {plans.steps})")
+    command.add_argument("--batch-size", type=int, help=f"default {defaults.batch_size} (voxelcnn: {baseline.batch_size} cubes, "
+                                                        f"arrangement: {plans.batch_size} storeys)")
+    command.add_argument("--learning-rate", type=float, help=f"default {defaults.learning_rate} (voxelcnn: {baseline.learning_rate}, "
+                                                             f"arrangement: {plans.learning_rate})")
+    command.add_argument("--val-every", type=int, help=f"default {defaults.val_every} (voxelcnn: {baseline.val_every}, "
+                                                       f"arrangement: {plans.val_every})")
     command.add_argument("--teacher-forcing", action="store_true", help="feed later groups the truth (ablation)")
     command.add_argument("--no-augment", action="store_true")
+    command.add_argument("--density-only", action="store_true",
+                         help="voxelcnn: the paper's density input alone, without the relative-height channel (docs/voxelcnn.md)")
     command.add_argument("--yaw-fraction", type=float, default=defaults.yaw_fraction,
                          help=f"share of samples also turned by a small random yaw (default {defaults.yaw_fraction})")
     command.add_argument("--crop", action="store_true", help="random crops instead of padding (ablation)")
@@ -37,16 +49,24 @@ def main(argv=None) -> int:
     for name in ("scan_channels", "scan_blocks", "group_channels", "prediction_channels", "blocks_per_group"):
         command.add_argument(f"--{name.replace('_', '-')}", type=int, default=getattr(widths, name),
                              help=f"network width (default {getattr(widths, name)}; docs/model.md)")
-    evaluation = sub.add_parser("evaluate", help="Table 2 metrics of a checkpoint on a dataset split")
+    evaluation = sub.add_parser("evaluate", help="Table 2 metrics of a checkpoint on a dataset split (arrangement: floor-plan metrics)")
+    evaluation.add_argument("--model", choices=MODELS, help="which network (default: the checkpoint's own kind, else completion)")
     evaluation.add_argument("--data", required=True)
-    evaluation.add_argument("--checkpoint", required=True)
+    evaluation.add_argument("--checkpoint", help="default: the shipped model of --model")
     evaluation.add_argument("--split", choices=["train", "val", "test", "all"], default="test")
     evaluation.add_argument("--json", help="write {completion, class_iou, mean_iou} here")
     evaluation.add_argument("--out", help="folder for results.json, results.md, confusion.png and top-down comparisons")
-    prediction = sub.add_parser("predict", help="complete and label a record or a raw point cloud (PLY, XYZ)")
-    prediction.add_argument("input", help="a record folder, or a point cloud (.ply, .xyz/.txt)")
+    evaluation.add_argument("--cache", help="arrangement: folder to keep the storeys' graphs in between runs")
+    evaluation.add_argument("--walls", choices=WALL_SOURCES, default="true",
+                            help="arrangement: the rooms' true wall planes (default) or planes extracted from the scans' wall points")
+    prediction = sub.add_parser("predict", help="complete and label a record or a raw point cloud (PLY, XYZ); "
+                                                "with an arrangement checkpoint, a floor plan")
+    prediction.add_argument("input", help="a record folder, or a point cloud (.ply, .xyz/.txt); arrangement: a dataset folder "
+                                          "(with --storey) or a storey's labeled point cloud (.ply with semantic_class)")
     prediction.add_argument("--checkpoint", default=str(DEFAULT_CHECKPOINT),
-                            help="completion network checkpoint (default: the shipped model, ml/models/completion.pt)")
+                            help="completion network, voxel CNN or ArrangementNet checkpoint (default: the shipped completion "
+                                 "model, ml/models/completion.pt; floor plans: ml/models/arrangement.pt)")
+    prediction.add_argument("--storey", help="arrangement on a dataset: the house (house_0003) or one storey (house_0003__s1)")
     prediction.add_argument("--out", required=True)
     prediction.add_argument("--memory-budget", type=float, default=DEFAULT_BUDGET / 2**20,
                             help=f"MB of working memory; larger rooms run in tiles (default {DEFAULT_BUDGET // 2**20})")
@@ -110,6 +130,14 @@ def main(argv=None) -> int:
         from .predict import predict
 
         try:
+            if _kind(args.checkpoint) == "arrangement":
+                from .floor_plan_predict import predict_floor_plan
+
+                plan = predict_floor_plan(args.input, args.checkpoint, args.out, args.storey)
+                for storey in plan["storeys"]:
+                    print(f"{storey['name']}: {storey['rooms']} rooms")
+                print(f"wrote {plan['path']}, model.ply and floor_plan.png")
+                return 0
             result = predict(args.input, args.checkpoint, args.out, int(args.memory_budget * 2**20))
         except (ValueError, FileNotFoundError, PlyError, GridTooLarge) as error:
             print(f"error: {error}", file=sys.stderr)
@@ -119,8 +147,17 @@ def main(argv=None) -> int:
     if args.command == "evaluate":
         from .evaluate import evaluate, report
 
+        checkpoint = args.checkpoint or DEFAULTS[args.model or "completion"]
         try:
-            results = evaluate(args.data, args.checkpoint, args.split, args.out, args.json)
+            kind = _kind(checkpoint)
+            if args.model and kind != args.model:
+                raise ValueError(f"{checkpoint} holds the {kind} network, not {args.model}; give --checkpoint of a {args.model} model")
+            if kind == "arrangement":
+                from .arrangement_evaluate import evaluate_floor_plans, report as plans_report
+
+                print(plans_report(evaluate_floor_plans(args.data, checkpoint, args.split, args.out, args.json, args.cache, args.walls)))
+                return 0
+            results = evaluate(args.data, checkpoint, args.split, args.out, args.json)
         except (ValueError, FileNotFoundError) as error:
             print(f"error: {error}", file=sys.stderr)
             return 2
@@ -128,11 +165,22 @@ def main(argv=None) -> int:
         return 0
     given = {k: v for k, v in (("steps", args.steps), ("batch_size", args.batch_size), ("learning_rate", args.learning_rate),
                                 ("val_every", args.val_every)) if v is not None}
+    if args.model == "arrangement":
+        from .arrangement_train import train_arrangement
+
+        try:
+            best = train_arrangement(args.data, args.out, ArrangementTrainConfig(**given, augment=not args.no_augment, seed=args.seed))
+        except (ValueError, FileNotFoundError) as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 2
+        print(f"best checkpoint: {best}")
+        return 0
     if args.model == "voxelcnn":
         from .voxelcnn_train import train_voxelcnn
 
         try:
-            best = train_voxelcnn(args.data, args.out, VoxelCNNTrainConfig(**given, augment=not args.no_augment, seed=args.seed))
+            best = train_voxelcnn(args.data, args.out, VoxelCNNTrainConfig(**given, augment=not args.no_augment, seed=args.seed),
+                                  VoxelCNNConfig(height=not args.density_only))
         except (ValueError, FileNotFoundError) as error:
             print(f"error: {error}", file=sys.stderr)
             return 2
@@ -151,6 +199,12 @@ def main(argv=None) -> int:
         return 2
     print(f"best checkpoint: {best}")
     return 0
+
+
+def _kind(checkpoint) -> str:
+    from .checkpoints import kind_of, load
+
+    return kind_of(load(checkpoint)[0])
 
 
 def _score(args, parser) -> int:

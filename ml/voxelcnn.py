@@ -9,6 +9,12 @@ because then the same weights also run fully convolutionally over a whole grid, 
 with stride 1 and every later layer dilated by the strides it skipped (filter rarefaction, as in
 OverFeat and DeepLab) give at each voxel the answer of the cube centred on it, for all voxels
 in one pass instead of one cube each.
+
+One deviation, behind `height` (on by default): a second input channel, each voxel's height
+between the scan's lowest and highest occupied voxel (0 at the floor, 1 at the ceiling). Their
+synthetic building had no ceiling class; ours has, and a 1 m cube in the middle of a room cannot
+tell a floor from a ceiling by densities alone (without it, 13 k of the test split's 60 k floor
+voxels were called ceiling; docs/voxelcnn.md has both figures).
 """
 
 from dataclasses import asdict, dataclass
@@ -27,6 +33,7 @@ KERNELS = (2, 3, 1, 1)  # per block; with 2 x 2 x 2 pools every size divides eve
 @dataclass(frozen=True)
 class VoxelCNNConfig:
     channels: tuple = (16, 32, 64, 64)  # feature maps per block (not given in the paper)
+    height: bool = True  # a relative-height input channel beside the density (module docstring)
     classes: int = NUM_CLASSES
 
     def to_dict(self) -> dict:
@@ -34,13 +41,13 @@ class VoxelCNNConfig:
 
 
 class VoxelCNN(nn.Module):
-    """Cubes (b, 1, 21, 21, 21) of densities -> (b, classes) logits of their centre voxels;
-    `dense` runs the same weights over a whole grid."""
+    """Cubes (b, c, 21, 21, 21) of `input_channels` -> (b, classes) logits of their centre
+    voxels; `dense` runs the same weights over a whole grid."""
 
     def __init__(self, config: VoxelCNNConfig = VoxelCNNConfig()):
         super().__init__()
         self.config = config
-        widths = (1, *config.channels)
+        widths = (1 + config.height, *config.channels)
         self.convolutions = nn.ModuleList(nn.Conv3d(widths[k], widths[k + 1], KERNELS[k]) for k in range(4))
         self.classifier = nn.Linear(widths[-1], config.classes)  # FC(n), then the softmax in the loss
 
@@ -50,11 +57,11 @@ class VoxelCNN(nn.Module):
             x = F.max_pool3d(F.relu(convolution(x)), 2)
         return self.classifier(x.flatten(1))
 
-    def dense(self, density: torch.Tensor) -> torch.Tensor:
-        """(1, 1, x, y, z) densities -> (classes, x, y, z) logits: at every voxel what `forward`
-        gives for the zero-padded cube centred on it."""
+    def dense(self, inputs: torch.Tensor) -> torch.Tensor:
+        """(1, c, x, y, z) `input_channels` -> (classes, x, y, z) logits: at every voxel what
+        `forward` gives for the zero-padded cube centred on it."""
         before = (CUBE - 1) // 2
-        x = F.pad(density, (before, CUBE - 1 - before) * 3)
+        x = F.pad(inputs, (before, CUBE - 1 - before) * 3)
         dilation = 1
         for convolution in self.convolutions:
             x = F.relu(F.conv3d(x, convolution.weight, convolution.bias, dilation=dilation))
@@ -74,13 +81,24 @@ def density_grid(points: np.ndarray, origin, voxel_size: float, shape) -> np.nda
     return np.log1p(counts)
 
 
-def cubes_at(density: np.ndarray, voxels: np.ndarray) -> np.ndarray:
-    """(n, 1, 21, 21, 21) float32: the cube centred on each of `voxels` ((n, 3) indices),
-    zero-padded where it reaches past the grid's border."""
+def input_channels(density: np.ndarray, height: bool) -> np.ndarray:
+    """(c, x, y, z) float32 network input: the density and, with `height`, each voxel's height
+    between the lowest (0) and highest (1) occupied voxel of the scan."""
+    if not height:
+        return density[None].astype(np.float32)
+    levels = np.flatnonzero((density > 0).any(axis=(0, 1)))
+    low, high = (levels[0], levels[-1]) if len(levels) else (0, 0)
+    relative = (np.arange(density.shape[2], dtype=np.float32) - low) / max(high - low, 1)
+    return np.stack([density.astype(np.float32), np.broadcast_to(relative, density.shape)])
+
+
+def cubes_at(inputs: np.ndarray, voxels: np.ndarray) -> np.ndarray:
+    """(n, c, 21, 21, 21) float32: the cube of (c, x, y, z) `inputs` centred on each of
+    `voxels` ((n, 3) indices), zero-padded where it reaches past the grid's border."""
     before = (CUBE - 1) // 2
-    padded = np.pad(density, [(before, CUBE - 1 - before)] * 3)
+    padded = np.pad(inputs, [(0, 0)] + [(before, CUBE - 1 - before)] * 3)
     offsets = np.arange(CUBE)
     i = voxels[:, 0, None, None, None] + offsets[None, :, None, None]
     j = voxels[:, 1, None, None, None] + offsets[None, None, :, None]
     k = voxels[:, 2, None, None, None] + offsets[None, None, None, :]
-    return padded[i, j, k][:, None].astype(np.float32)
+    return np.moveaxis(padded[:, i, j, k], 0, 1).astype(np.float32)

@@ -22,7 +22,7 @@ from dataset_tools.grids import majority_vote
 from dataset_tools.ply import read_point_cloud
 
 from . import checkpoints
-from .voxelcnn import VoxelCNN, VoxelCNNConfig, cubes_at, density_grid
+from .voxelcnn import VoxelCNN, VoxelCNNConfig, cubes_at, density_grid, input_channels
 
 KIND = "voxelcnn"
 
@@ -72,14 +72,15 @@ def records(data: Path, split: str) -> list[Path]:
     return [data / r["path"] for r in entries if split == "all" or r["split"] == split]
 
 
-def sample_batch(grids: list[ScanGrid], size: int, rng, augment: bool):
-    """(cubes (b, 1, 21, 21, 21), labels (b,)) around random occupied voxels of random rooms."""
+def sample_batch(grids: list[ScanGrid], inputs: list[np.ndarray], size: int, rng, augment: bool):
+    """(cubes (b, c, 21, 21, 21), labels (b,)) around random occupied voxels of random rooms;
+    `inputs` are the grids' `input_channels`."""
     rooms = rng.integers(0, len(grids), size)
     cubes, labels = [], []
     for room in np.unique(rooms):
         grid = grids[room]
         voxels = grid.occupied[rng.integers(0, len(grid.occupied), int((rooms == room).sum()))]
-        cubes.append(cubes_at(grid.density, voxels))
+        cubes.append(cubes_at(inputs[room], voxels))
         labels.append(grid.labels[tuple(voxels.T)])
     cubes, labels = torch.from_numpy(np.concatenate(cubes)), torch.from_numpy(np.concatenate(labels).astype(np.int64))
     if augment:  # one of the 8 turns and flips about the vertical (z) axis for the whole batch
@@ -92,7 +93,7 @@ def sample_batch(grids: list[ScanGrid], size: int, rng, augment: bool):
 def classify(model: VoxelCNN, density: np.ndarray) -> np.ndarray:
     """(x, y, z) uint8 classes of a whole grid in one fully convolutional pass (0 where empty)."""
     with torch.no_grad():
-        logits = model.dense(torch.from_numpy(density)[None, None])
+        logits = model.dense(torch.from_numpy(input_channels(density, model.config.height))[None])
     classes = logits[1:].argmax(dim=0).numpy().astype(np.uint8) + 1  # an occupied voxel is never called empty
     classes[density == 0] = 0
     return classes
@@ -102,7 +103,7 @@ def validation_loss(model, grids: list[ScanGrid]) -> float:
     total, count = 0.0, 0
     with torch.no_grad():
         for grid in grids:
-            logits = model.dense(torch.from_numpy(grid.density)[None, None])
+            logits = model.dense(torch.from_numpy(input_channels(grid.density, model.config.height))[None])
             at = tuple(grid.occupied.T)
             total += float(F.cross_entropy(logits[(slice(None), *at)].T, torch.from_numpy(grid.labels[at].astype(np.int64)),
                                            reduction="sum"))
@@ -130,6 +131,7 @@ def train_voxelcnn(data, out, config: VoxelCNNTrainConfig = VoxelCNNTrainConfig(
         optimizer = torch.optim.Adam(model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
         optimizer.load_state_dict(state["optimizer"])
         step, best = int(state["step"]), float(state["best_val"])
+    inputs = [input_channels(grid.density, model.config.height) for grid in train_grids]
     rng = np.random.default_rng([config.seed, step])
     log_path = out / "log.csv"
     new_log = not log_path.exists()
@@ -141,7 +143,7 @@ def train_voxelcnn(data, out, config: VoxelCNNTrainConfig = VoxelCNNTrainConfig(
         started = time.perf_counter()
         while step < config.steps:
             model.train()
-            cubes, labels = sample_batch(train_grids, config.batch_size, rng, config.augment)
+            cubes, labels = sample_batch(train_grids, inputs, config.batch_size, rng, config.augment)
             loss = F.cross_entropy(model(cubes), labels)
             optimizer.zero_grad()
             loss.backward()

@@ -16,7 +16,7 @@ from dataset_tools.house_files import write_house
 from dataset_tools.house_generator import generate_house
 from ml import checkpoints
 from ml.metrics import confusion, segmentation
-from ml.voxelcnn import CUBE, VoxelCNN, VoxelCNNConfig, cubes_at
+from ml.voxelcnn import CUBE, VoxelCNN, VoxelCNNConfig, cubes_at, input_channels
 from ml.voxelcnn_train import VoxelCNNTrainConfig, train_voxelcnn
 
 
@@ -31,7 +31,7 @@ def dataset(tmp_path_factory):
 
 def test_cubes_are_centred_and_zero_padded_at_the_borders():
     grid = np.arange(5 * 6 * 7, dtype=np.float32).reshape(5, 6, 7) + 1
-    corner, far, middle = cubes_at(grid, np.array([[0, 0, 0], [4, 5, 6], [2, 3, 3]]))[:, 0]
+    corner, far, middle = cubes_at(grid[None], np.array([[0, 0, 0], [4, 5, 6], [2, 3, 3]]))[:, 0]
     half = CUBE // 2
     assert corner.shape == (CUBE, CUBE, CUBE)
     assert corner[half, half, half] == grid[0, 0, 0] and far[half, half, half] == grid[4, 5, 6]
@@ -48,11 +48,21 @@ def test_the_fully_convolutional_twin_gives_each_cubes_answer():
     rng = np.random.default_rng(0)
     density = (rng.random((13, 17, 9)) * (rng.random((13, 17, 9)) > 0.6)).astype(np.float32)  # odd sizes on purpose
     voxels = np.argwhere(np.ones(density.shape, bool))
+    inputs = input_channels(density, height=True)
     with torch.no_grad():
-        dense = model.dense(torch.from_numpy(density)[None, None])
-        one_by_one = model(torch.from_numpy(cubes_at(density, voxels)))
+        dense = model.dense(torch.from_numpy(inputs)[None])
+        one_by_one = model(torch.from_numpy(cubes_at(inputs, voxels)))
     assert dense.shape == (NUM_CLASSES, 13, 17, 9)
     assert torch.allclose(dense[:, voxels[:, 0], voxels[:, 1], voxels[:, 2]].T, one_by_one, atol=1e-5)
+
+
+def test_relative_height_runs_from_the_lowest_to_the_highest_occupied_voxel():
+    density = np.zeros((3, 3, 8), np.float32)
+    density[1, 1, 2] = density[0, 2, 6] = 1.0  # the scan spans z = 2 to 6
+    inputs = input_channels(density, height=True)
+    assert inputs.shape == (2, 3, 3, 8) and np.array_equal(inputs[0], density)
+    assert np.allclose(inputs[1, 2, 0], (np.arange(8) - 2) / 4), "0 at the lowest, 1 at the highest, the same in every column"
+    assert input_channels(density, height=False).shape == (1, 3, 3, 8)
 
 
 def test_majority_labels_per_voxel():
@@ -102,3 +112,15 @@ def test_short_training_run_lowers_the_loss_and_predicts_on_a_ply(dataset, tmp_p
     figures = json.loads((tmp_path / "e.json").read_text())
     assert {"completion", "class_iou", "mean_iou", "overall_accuracy", "precision", "recall"} <= set(figures)
     assert 0 <= figures["overall_accuracy"] <= 1 and figures["model"] == "voxelcnn"
+
+
+def test_the_shipped_checkpoint_loads_and_labels_a_grid():
+    model, state = checkpoints.load(checkpoints.DEFAULT_VOXELCNN)
+    assert state["kind"] == "voxelcnn" and model.config.height, "the default model reads density and relative height"
+    from ml.voxelcnn_train import classify
+
+    density = np.zeros((30, 30, 30), np.float32)
+    density[:, :, 1] = 1.0  # a floor slab
+    density[:, 0, :] = 1.0  # and a wall standing on it
+    classes = classify(model.eval(), density)
+    assert (classes[density > 0] > 0).all() and (classes[density == 0] == 0).all()

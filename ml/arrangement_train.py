@@ -1,0 +1,233 @@
+"""Training and running ArrangementNet on a dataset's storeys (`python -m ml train --model arrangement`).
+
+Each storey becomes one graph: the arrangement of its true wall segments (its rooms' labeled
+meshes), the features of its rooms' scans (true point classes), and the truth of its rooms'
+footprints. Graphs are computed once per storey and kept in `CACHE` beside the run (they cost
+seconds each: the scans hold millions of points). A batch is several storeys side by side,
+each turned by one of the 8 rotations and flips of the plan (positions in the features turn
+with it; coverage does not change). Adam, binary cross-entropy on faces and edges.
+"""
+
+import csv
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from tqdm import tqdm
+
+from dataset_tools.storeys import Storey, storey_points, storey_walls, storeys
+
+from . import checkpoints
+from .arrangement import Arrangement, build_arrangement
+from .arrangement_features import features, truth
+from .arrangement_net import ArrangementNet, ArrangementNetConfig, Graph
+from .floor_plan import room_of_faces, room_polygons
+from .graph_cut import graph_cut
+
+KIND = "arrangement"
+CACHE = "graphs"
+
+
+@dataclass(frozen=True)
+class ArrangementTrainConfig:
+    steps: int = 1500
+    batch_size: int = 4  # storeys per step
+    learning_rate: float = 1e-3
+    val_every: int = 100
+    augment: bool = True
+    seed: int = 0
+
+
+@dataclass
+class StoreyGraph:
+    name: str
+    arrangement: Arrangement
+    face_features: np.ndarray  # (f, 5)
+    edge_features: np.ndarray  # (e, 7)
+    face_floor: np.ndarray  # (f,) bool truth (empty without footprints)
+    edge_wall: np.ndarray  # (e,) bool
+    rooms: list  # true footprints (m, 2)
+
+
+def storey_graph(storey: Storey, walls: np.ndarray | None = None, points=None) -> StoreyGraph:
+    """The graph of a storey: true walls unless `walls` ((k, 2, 2)) are given, its scans' true
+    point classes unless `points` ((xyz, classes)) are given."""
+    arrangement = build_arrangement(storey_walls(storey) if walls is None else walls)
+    xyz, classes = storey_points(storey) if points is None else points
+    faces, edges = features(arrangement, xyz, classes)
+    rooms = list(storey.rooms.values())
+    if rooms:
+        _, floor, wall = truth(arrangement, rooms)
+    else:
+        floor, wall = np.zeros(arrangement.face_count, bool), np.zeros(len(arrangement.edges), bool)
+    return StoreyGraph(storey.name, arrangement, faces, edges, floor, wall, rooms)
+
+
+WALL_SOURCES = ("true", "extracted")
+
+
+def cached_graphs(items: list[Storey], cache: Path | None, progress: bool = True, walls: str = "true") -> list[StoreyGraph]:
+    """`storey_graph` of each storey, read from / written to `cache` (a folder of .npz). `walls`:
+    the rooms' true wall planes, or the wall planes extracted from the scans' wall points."""
+    from .floor_plan_predict import extracted_walls
+
+    graphs = []
+    for storey in tqdm(items, desc="arranging storeys", unit="storey", disable=not progress):
+        path = cache / f"{storey.name}{'' if walls == 'true' else '__' + walls}.npz" if cache else None
+        if path is not None and path.is_file():
+            graphs.append(_read_graph(path, storey))
+            continue
+        if walls == "true":
+            graph = storey_graph(storey)
+        else:
+            points = storey_points(storey)
+            graph = storey_graph(storey, extracted_walls(*points), points)
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            _write_graph(path, graph)
+        graphs.append(graph)
+    return graphs
+
+
+def _write_graph(path: Path, graph: StoreyGraph) -> None:
+    from dataset_tools.files import atomic_path
+
+    a = graph.arrangement
+    lines = np.array([[*line.normal, line.offset] for line in a.lines])
+    with atomic_path(path) as temporary, open(temporary, "wb") as handle:
+        np.savez(handle, vertices=a.vertices, triangles=a.triangles, edges=a.edges, edge_faces=a.edge_faces,
+                 edge_line=a.edge_line, colinear=a.colinear, coface=a.coface, lines=lines, face_features=graph.face_features,
+                 edge_features=graph.edge_features, face_floor=graph.face_floor, edge_wall=graph.edge_wall)
+
+
+def _read_graph(path: Path, storey: Storey) -> StoreyGraph:
+    from .arrangement import Line
+
+    with np.load(path, allow_pickle=False) as z:
+        lines = [Line(row[:2], float(row[2]), []) for row in z["lines"]]
+        arrangement = Arrangement(z["vertices"], z["triangles"], z["edges"], z["edge_faces"], z["edge_line"], z["colinear"],
+                                  z["coface"], lines)
+        return StoreyGraph(storey.name, arrangement, z["face_features"], z["edge_features"], z["face_floor"], z["edge_wall"],
+                           list(storey.rooms.values()))
+
+
+TURNS = [np.array(m, float) for m in ([[1, 0], [0, 1]], [[0, -1], [1, 0]], [[-1, 0], [0, -1]], [[0, 1], [-1, 0]])]
+
+
+def to_graph(graphs: list[StoreyGraph], turns: list[np.ndarray] | None = None) -> tuple[Graph, torch.Tensor, torch.Tensor]:
+    """(one Graph of the storeys side by side, face truth, edge truth); `turns` are 2 x 2
+    matrices applied to the position features."""
+    faces, edges, edge_faces, colinear, coface, floor, wall = [], [], [], [], [], [], []
+    face_offset = edge_offset = 0
+    for k, g in enumerate(graphs):
+        f, e = g.face_features.copy(), g.edge_features.copy()
+        if turns is not None:
+            f[:, :2], e[:, :2] = f[:, :2] @ turns[k].T, e[:, :2] @ turns[k].T
+        faces.append(f)
+        edges.append(e)
+        a = g.arrangement
+        edge_faces.append(np.where(a.edge_faces >= 0, a.edge_faces + face_offset, -1))
+        colinear.append(a.colinear + edge_offset)
+        coface.append(a.coface + edge_offset)
+        floor.append(g.face_floor)
+        wall.append(g.edge_wall)
+        face_offset += a.face_count
+        edge_offset += len(a.edges)
+    graph = Graph(*(torch.from_numpy(np.concatenate(x).astype(np.float32)) for x in (faces, edges)),
+                  *(torch.from_numpy(np.concatenate(x).astype(np.int64)) for x in (edge_faces, colinear, coface)))
+    return graph, torch.from_numpy(np.concatenate(floor).astype(np.float32)), torch.from_numpy(np.concatenate(wall).astype(np.float32))
+
+
+def loss_of(model: ArrangementNet, graphs: list[StoreyGraph], turns=None) -> torch.Tensor:
+    graph, floor, wall = to_graph(graphs, turns)
+    face_logits, edge_logits = model(graph)
+    return F.binary_cross_entropy_with_logits(face_logits, floor) + F.binary_cross_entropy_with_logits(edge_logits, wall)
+
+
+def probabilities(model: ArrangementNet, graph: StoreyGraph) -> tuple[np.ndarray, np.ndarray]:
+    with torch.no_grad():
+        face_logits, edge_logits = model(to_graph([graph])[0])
+    return torch.sigmoid(face_logits).numpy(), torch.sigmoid(edge_logits).numpy()
+
+
+def floor_plan(model: ArrangementNet | None, graph: StoreyGraph, cut: bool = True) -> dict:
+    """{"faces": room of each face, "rooms": polygons} of the network (with or without the graph
+    cut), or of the geometric baseline when `model` is None: faces mostly covered by floor
+    points, edges mostly covered by wall points."""
+    a = graph.arrangement
+    if model is None:
+        floor = graph.face_features[:, 3] > 0.5
+        wall = graph.edge_features[:, 2:].mean(axis=1) > 0.5
+    else:
+        floor_p, wall_p = probabilities(model, graph)
+        floor = graph_cut(floor_p, wall_p, a.edge_faces, a.face_areas(), a.edge_lengths()) if cut else floor_p > 0.5
+        wall = wall_p > 0.5
+    faces = room_of_faces(a, floor, wall)
+    return {"faces": faces, "rooms": room_polygons(a, faces) if faces.max() >= 0 else []}
+
+
+def train_arrangement(data, out, config: ArrangementTrainConfig = ArrangementTrainConfig(),
+                      model_config: ArrangementNetConfig = ArrangementNetConfig(), progress: bool = True) -> Path:
+    """Train on `data`'s train storeys, validate on its val storeys; best.pt, last.pt (resumed),
+    log.csv, curves.png and the graph cache in `out`."""
+    from .train import plot_curves
+
+    data, out = Path(data), Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    torch.manual_seed(config.seed)
+    train_items = [s for s in storeys(data, "train") if s.rooms]
+    if not train_items:
+        raise ValueError(f"{data}: no training storeys with footprints (a dataset made by `dataset_tools build` has them)")
+    val_items = [s for s in storeys(data, "val") if s.rooms] or train_items[:2]
+    train_graphs = cached_graphs(train_items, out / CACHE, progress)
+    val_graphs = cached_graphs(val_items, out / CACHE, progress)
+    model = ArrangementNet(model_config)
+    optimizer = torch.optim.Adam(model.parameters(), lr=config.learning_rate)
+    step, best = 0, float("inf")
+    if (out / "last.pt").exists():
+        model, state = checkpoints.load(out / "last.pt")
+        optimizer = torch.optim.Adam(model.parameters(), lr=config.learning_rate)
+        optimizer.load_state_dict(state["optimizer"])
+        step, best = int(state["step"]), float(state["best_val"])
+    rng = np.random.default_rng([config.seed, step])
+    log_path = out / "log.csv"
+    new_log = not log_path.exists()
+    with open(log_path, "a", newline="") as handle:
+        log = csv.writer(handle)
+        if new_log:
+            log.writerow(["step", "train_loss", "val_loss", "seconds"])
+        bar = tqdm(total=config.steps, initial=step, desc="training ArrangementNet", unit="step", disable=not progress)
+        started = time.perf_counter()
+        while step < config.steps:
+            model.train()
+            chosen = [train_graphs[k] for k in rng.integers(0, len(train_graphs), config.batch_size)]
+            turns = None
+            if config.augment:
+                turns = [TURNS[rng.integers(0, 4)] @ np.diag([1.0, rng.choice([-1.0, 1.0])]) for _ in chosen]
+            loss = loss_of(model, chosen, turns)
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            step += 1
+            bar.update(1)
+            bar.set_postfix(loss=f"{loss.item():.3f}")
+            validate = step % config.val_every == 0 or step == config.steps
+            val = None
+            if validate:
+                model.eval()
+                with torch.no_grad():
+                    val = float(np.mean([loss_of(model, [g]).item() for g in val_graphs]))
+            log.writerow([step, f"{loss.item():.5f}", f"{val:.5f}" if validate else "", f"{time.perf_counter() - started:.1f}"])
+            if validate:
+                handle.flush()
+                extra = {"kind": KIND, "step": step, "train_config": asdict(config)}
+                if val < best:
+                    best = val
+                    checkpoints.save(out / "best.pt", model, best_val=best, **extra)
+                checkpoints.save(out / "last.pt", model, optimizer, best_val=best, **extra)
+                plot_curves(log_path, out / "curves.png", "loss (binary cross-entropy, faces + edges)")
+        bar.close()
+    return out / "best.pt"

@@ -1,0 +1,105 @@
+"""`python -m ml predict INPUT --checkpoint ml/models/arrangement.pt --out DIR`: the floor plan
+and 3D model of a house's storeys, or of one storey's labeled point cloud.
+
+- INPUT a dataset folder with `--storey HOUSE` (or `HOUSE__s<k>`): every storey of that house
+  from its records, with their true wall labels, the scans' point classes and the doors and
+  windows of the records' target voxels.
+- INPUT a labeled point cloud (.ply with `semantic_class`, world coordinates; a prediction's
+  PLY, or several rooms' together): one storey, its walls extracted from the wall points
+  (`ml.planes`, as `ml extract` does for a room), its doors and windows from their points.
+"""
+
+from pathlib import Path
+
+import numpy as np
+
+from dataset_tools.classes import WALL
+from dataset_tools.ply import read_point_cloud
+from dataset_tools.storeys import Storey, storey_points, storeys
+
+from . import checkpoints
+from .arrangement_train import floor_plan, storey_graph
+from .floor_plan_files import opening_groups, storey_features, write_plan_files
+
+EXTRACTION_VOXEL = 0.05  # m
+
+
+def record_openings(storey: Storey) -> list[dict]:
+    """The door and window groups of the storey's records' finest target grids."""
+    from .predict import record_specs
+
+    centres, classes = [], []
+    for record in storey.records:
+        spec = record_specs(record)[-1]
+        with np.load(record / "grids.npz", allow_pickle=False) as grids:
+            target = grids[f"target_class_{len(record_specs(record)) - 1}"]
+        index = np.argwhere(target > 0)
+        centres.append(np.asarray(spec.origin) + (index + 0.5) * spec.voxel_size)
+        classes.append(target[tuple(index.T)])
+        voxel_size = spec.voxel_size
+    centres, classes = np.concatenate(centres), np.concatenate(classes)
+    _, first = np.unique(np.round(centres / 1e-3).astype(np.int64), axis=0, return_index=True)  # rooms' grids overlap
+    return opening_groups(centres[first], classes[first], voxel_size)
+
+
+def extracted_walls(points: np.ndarray, classes: np.ndarray) -> np.ndarray:
+    """(k, 2, 2) plan segments of the vertical wall planes found in a labeled cloud."""
+    from .extract import voxelize
+    from .planes import extract_planes
+
+    centres, labels = voxelize(points[classes == WALL], classes[classes == WALL], EXTRACTION_VOXEL)
+    if len(centres) < 10:
+        raise ValueError(f"only {len(centres)} wall voxels: a floor plan needs walls")
+    segments = []
+    for plane in extract_planes(centres, labels, EXTRACTION_VOXEL):
+        if plane.kind != "vertical" or plane.label != WALL:
+            continue
+        normal = plane.normal[:2] / np.linalg.norm(plane.normal[:2])
+        direction = np.array([-normal[1], normal[0]])
+        along = centres[plane.inliers, :2] @ direction
+        segments.append([normal * plane.offset + direction * along.min(), normal * plane.offset + direction * along.max()])
+    return np.asarray(segments, float).reshape(-1, 2, 2)
+
+
+def predict_floor_plan(source, checkpoint, out, storey: str | None = None) -> dict:
+    """Write floor_plan.json, model.ply and floor_plan.png of INPUT to `out`; the document."""
+    model, _ = checkpoints.load(checkpoint)
+    if checkpoints.kind_of(model) != "arrangement":
+        raise ValueError(f"{checkpoint}: a {checkpoints.kind_of(model)} checkpoint, not ArrangementNet's")
+    model.eval()
+    source = Path(source)
+    features, summary = [], []
+    if source.is_dir():
+        chosen = _house_storeys(source, storey)
+        for item in chosen:
+            points = storey_points(item)
+            plan = floor_plan(model, storey_graph(item, points=points))
+            made, floor_z = storey_features(item.index, plan["rooms"], *points, record_openings(item))
+            features += made
+            summary.append({"index": item.index, "name": item.name, "floor_z": round(floor_z, 4), "rooms": len(plan["rooms"])})
+        name = chosen[0].house_id
+    else:
+        points, classes = read_point_cloud(source)
+        item = Storey(source.stem, 0, "", [])
+        plan = floor_plan(model, storey_graph(item, extracted_walls(points, classes), (points, classes)))
+        from .extract import voxelize
+
+        openings = opening_groups(*voxelize(points, classes.astype(np.int64), EXTRACTION_VOXEL), EXTRACTION_VOXEL)
+        made, floor_z = storey_features(0, plan["rooms"], points, classes, openings)
+        features += made
+        summary.append({"index": 0, "name": source.stem, "floor_z": round(floor_z, 4), "rooms": len(plan["rooms"])})
+        name = source.stem
+    write_plan_files(out, features, summary, name)
+    return {"storeys": summary, "path": Path(out) / "floor_plan.json"}
+
+
+def _house_storeys(data: Path, storey: str | None) -> list[Storey]:
+    every = storeys(data)
+    if not every:
+        raise ValueError(f"{data}: no storeys")
+    if storey is None:
+        raise ValueError(f"{data} is a dataset: say which house with --storey (one of {', '.join(sorted({s.house_id for s in every})[:5])}, ...)")
+    chosen = [s for s in every if storey in (s.house_id, s.name)]
+    if not chosen:
+        raise ValueError(f"{data}: no house or storey {storey!r} (names look like {every[0].house_id} or {every[0].name})")
+    return chosen
