@@ -8,8 +8,6 @@ each turned by one of the 8 rotations and flips of the plan (positions in the fe
 with it; coverage does not change). Adam, binary cross-entropy on faces and edges.
 """
 
-import csv
-import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -20,12 +18,12 @@ from tqdm import tqdm
 
 from dataset_tools.storeys import Storey, storey_points, storey_walls, storeys
 
-from . import checkpoints
 from .arrangement import Arrangement, build_arrangement
 from .arrangement_features import features, truth
 from .arrangement_net import ArrangementNet, ArrangementNetConfig, Graph
 from .floor_plan import room_of_faces, room_polygons
 from .graph_cut import graph_cut
+from .training_loop import Run, run_training
 
 KIND = "arrangement"
 CACHE = "graphs"
@@ -173,8 +171,6 @@ def train_arrangement(data, out, config: ArrangementTrainConfig = ArrangementTra
                       model_config: ArrangementNetConfig = ArrangementNetConfig(), progress: bool = True) -> Path:
     """Train on `data`'s train storeys, validate on its val storeys; best.pt, last.pt (resumed),
     log.csv, curves.png and the graph cache in `out`."""
-    from .train import plot_curves
-
     data, out = Path(data), Path(out)
     out.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(config.seed)
@@ -185,49 +181,23 @@ def train_arrangement(data, out, config: ArrangementTrainConfig = ArrangementTra
     train_graphs = cached_graphs(train_items, out / CACHE, progress)
     val_graphs = cached_graphs(val_items, out / CACHE, progress)
     model = ArrangementNet(model_config)
-    optimizer = torch.optim.Adam(model.parameters(), lr=config.learning_rate)
-    step, best = 0, float("inf")
-    if (out / "last.pt").exists():
-        model, state = checkpoints.load(out / "last.pt")
-        optimizer = torch.optim.Adam(model.parameters(), lr=config.learning_rate)
-        optimizer.load_state_dict(state["optimizer"])
-        step, best = int(state["step"]), float(state["best_val"])
-    rng = np.random.default_rng([config.seed, step])
-    log_path = out / "log.csv"
-    new_log = not log_path.exists()
-    with open(log_path, "a", newline="") as handle:
-        log = csv.writer(handle)
-        if new_log:
-            log.writerow(["step", "train_loss", "val_loss", "seconds"])
-        bar = tqdm(total=config.steps, initial=step, desc="training ArrangementNet", unit="step", disable=not progress)
-        started = time.perf_counter()
-        while step < config.steps:
-            model.train()
-            chosen = [train_graphs[k] for k in rng.integers(0, len(train_graphs), config.batch_size)]
-            turns = None
-            if config.augment:
-                turns = [TURNS[rng.integers(0, 4)] @ np.diag([1.0, rng.choice([-1.0, 1.0])]) for _ in chosen]
-            loss = loss_of(model, chosen, turns)
-            optimizer.zero_grad()
-            loss.backward()
-            optimizer.step()
-            step += 1
-            bar.update(1)
-            bar.set_postfix(loss=f"{loss.item():.3f}")
-            validate = step % config.val_every == 0 or step == config.steps
-            val = None
-            if validate:
-                model.eval()
-                with torch.no_grad():
-                    val = float(np.mean([loss_of(model, [g]).item() for g in val_graphs]))
-            log.writerow([step, f"{loss.item():.5f}", f"{val:.5f}" if validate else "", f"{time.perf_counter() - started:.1f}"])
-            if validate:
-                handle.flush()
-                extra = {"kind": KIND, "step": step, "train_config": asdict(config)}
-                if val < best:
-                    best = val
-                    checkpoints.save(out / "best.pt", model, best_val=best, **extra)
-                checkpoints.save(out / "last.pt", model, optimizer, best_val=best, **extra)
-                plot_curves(log_path, out / "curves.png", "loss (binary cross-entropy, faces + edges)")
-        bar.close()
-    return out / "best.pt"
+
+    def step(network, optimizer, index, rng):
+        chosen = [train_graphs[k] for k in rng.integers(0, len(train_graphs), config.batch_size)]
+        turns = None
+        if config.augment:  # one of the 8 turns and flips of the plan per storey
+            turns = [TURNS[rng.integers(0, 4)] @ np.diag([1.0, rng.choice([-1.0, 1.0])]) for _ in chosen]
+        loss = loss_of(network, chosen, turns)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        return (loss.item(),)
+
+    def validate(network):
+        network.eval()
+        with torch.no_grad():
+            return float(np.mean([loss_of(network, [g]).item() for g in val_graphs]))
+
+    run = Run(out, config.steps, config.val_every, config.seed, "training ArrangementNet",
+              ylabel="loss (binary cross-entropy, faces + edges)", extra={"kind": KIND, "train_config": asdict(config)})
+    return run_training(run, model, lambda network: torch.optim.Adam(network.parameters(), lr=config.learning_rate), step, validate, progress)

@@ -4,25 +4,23 @@ All levels train end to end, each group on the previous groups' predictions (pap
 `teacher_forcing` feeds the truth instead, for the ablation). Rooms are padded to the largest
 in the batch with a mask (4.1.4; `crop` for the ablation), augmented 8 x plus small yaw (4.1.6).
 Validation every `val_every` steps; the best checkpoint (lowest validation loss) is kept; an
-interrupted run resumes from `last.pt`; `log.csv` and `curves.png` follow the run.
+interrupted run resumes from `last.pt`; `log.csv` and `curves.png` follow the run
+(`training_loop`, shared with the other networks).
 """
 
-import csv
 import math
-import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 import torch
-from tqdm import tqdm
 
 from dataset_tools.classes import NUM_CLASSES
 
-from . import checkpoints
 from .data import RecordDataset, crop_batch, pad_batch
 from .losses import hierarchy_loss
 from .model import CompletionNetwork, ModelConfig
+from .training_loop import Run, run_training
 
 
 @dataclass
@@ -82,68 +80,22 @@ def train(data, out, config: TrainConfig = TrainConfig(), model_config: ModelCon
     except ValueError:
         val_set = RecordDataset(data, "train", config.encoding)
     model = CompletionNetwork(model_config)
-    optimizer = torch.optim.AdamW(model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
     weights = torch.tensor(config.class_weights, dtype=torch.float32)
-    step, best = 0, float("inf")
-    if (out / "last.pt").exists():  # resume an interrupted run
-        model, state = checkpoints.load(out / "last.pt")
-        optimizer = torch.optim.AdamW(model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
-        optimizer.load_state_dict(state["optimizer"])
-        step, best = int(state["step"]), float(state["best_val"])
-        rng = np.random.default_rng([config.seed, step])
-    log_path = out / "log.csv"
-    new_log = not log_path.exists()
-    with open(log_path, "a", newline="") as handle:
-        log = csv.writer(handle)
-        if new_log:
-            log.writerow(["step", "train_loss", "train_l1", "train_ce", "val_loss", "seconds"])
-        bar = tqdm(total=config.steps, initial=step, desc="training", unit="step", disable=not progress)
-        started = time.perf_counter()
-        while step < config.steps:
-            for group in optimizer.param_groups:  # cosine decay to a tenth, a function of the step so resuming keeps it
-                group["lr"] = config.learning_rate * (0.55 + 0.45 * math.cos(math.pi * step / config.steps))
-            batch = make_batch(train_set, rng.integers(0, len(train_set), config.batch_size), config, rng)
-            outputs = model(batch.inputs, teachers=teachers_of(batch) if config.teacher_forcing else None)
-            loss, l1, ce = hierarchy_loss(outputs, batch, weights, config.tdf_weight)
-            optimizer.zero_grad()
-            loss.backward()
-            optimizer.step()
-            step += 1
-            bar.update(1)
-            loss_value = loss.item()
-            bar.set_postfix(loss=f"{loss_value:.3f}")
-            validate = step % config.val_every == 0 or step == config.steps
-            val_loss = evaluate_loss(model, val_set, config, weights) if validate else ""
-            log.writerow([step, f"{loss_value:.5f}", f"{float(l1):.5f}", f"{float(ce):.5f}",
-                          f"{val_loss:.5f}" if validate else "", f"{time.perf_counter() - started:.1f}"])
-            if validate:
-                handle.flush()
-                if val_loss < best:
-                    best = val_loss
-                    checkpoints.save(out / "best.pt", model, step=step, best_val=best, train_config=asdict(config))
-                checkpoints.save(out / "last.pt", model, optimizer, step=step, best_val=best, train_config=asdict(config))
-                plot_curves(log_path, out / "curves.png")
-        bar.close()
-    return out / "best.pt"
 
+    def make_optimizer(network):
+        return torch.optim.AdamW(network.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
 
-def plot_curves(log_path: Path, png: Path, ylabel: str = "loss (L1 + cross-entropy, all levels)") -> None:
-    import matplotlib
+    def step(network, optimizer, index, rng):
+        for group in optimizer.param_groups:  # cosine decay to a tenth, a function of the step so resuming keeps it
+            group["lr"] = config.learning_rate * (0.55 + 0.45 * math.cos(math.pi * index / config.steps))
+        batch = make_batch(train_set, rng.integers(0, len(train_set), config.batch_size), config, rng)
+        outputs = network(batch.inputs, teachers=teachers_of(batch) if config.teacher_forcing else None)
+        loss, l1, ce = hierarchy_loss(outputs, batch, weights, config.tdf_weight)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        return loss.item(), float(l1), float(ce)
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    rows = list(csv.DictReader(open(log_path)))
-    steps = [int(r["step"]) for r in rows]
-    figure, axis = plt.subplots(figsize=(7, 4))
-    axis.plot(steps, [float(r["train_loss"]) for r in rows], label="train loss", alpha=0.6)
-    validated = [(int(r["step"]), float(r["val_loss"])) for r in rows if r["val_loss"]]
-    if validated:
-        axis.plot(*zip(*validated), "o-", label="validation loss")
-    axis.set_xlabel("step")
-    axis.set_ylabel(ylabel)
-    axis.set_yscale("log")
-    axis.legend()
-    figure.tight_layout()
-    figure.savefig(png)
-    plt.close(figure)
+    run = Run(out, config.steps, config.val_every, config.seed, "training", ("train_loss", "train_l1", "train_ce"),
+              "loss (L1 + cross-entropy, all levels)", {"train_config": asdict(config)}, fresh_rng=rng)
+    return run_training(run, model, make_optimizer, step, lambda network: evaluate_loss(network, val_set, config, weights), progress)

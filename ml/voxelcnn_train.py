@@ -6,9 +6,7 @@ finest grid, a density grid and majority labels; cubes are cut around random occ
 flips about the vertical. Adam with weight decay 0.001, batches of 256 cubes (their settings).
 """
 
-import csv
 import json
-import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -21,7 +19,7 @@ from dataset_tools.dataset_export import _one_per_cube
 from dataset_tools.grids import majority_vote
 from dataset_tools.ply import read_point_cloud
 
-from . import checkpoints
+from .training_loop import Run, run_training
 from .voxelcnn import VoxelCNN, VoxelCNNConfig, cubes_at, density_grid, input_channels
 
 KIND = "voxelcnn"
@@ -114,8 +112,6 @@ def validation_loss(model, grids: list[ScanGrid]) -> float:
 def train_voxelcnn(data, out, config: VoxelCNNTrainConfig = VoxelCNNTrainConfig(),
                    model_config: VoxelCNNConfig = VoxelCNNConfig(), progress: bool = True) -> Path:
     """Train on `data`/train, validate on `data`/val; best.pt, last.pt (resumed), log.csv, curves.png."""
-    from .train import plot_curves
-
     data, out = Path(data), Path(out)
     out.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(config.seed)
@@ -124,44 +120,21 @@ def train_voxelcnn(data, out, config: VoxelCNNTrainConfig = VoxelCNNTrainConfig(
         raise ValueError(f"{data}: no training records")
     val_grids = [scan_grid(f) for f in (records(data, "val") or records(data, "train"))[: config.val_rooms]]
     model = VoxelCNN(model_config)
-    optimizer = torch.optim.Adam(model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
-    step, best = 0, float("inf")
-    if (out / "last.pt").exists():
-        model, state = checkpoints.load(out / "last.pt")
-        optimizer = torch.optim.Adam(model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
-        optimizer.load_state_dict(state["optimizer"])
-        step, best = int(state["step"]), float(state["best_val"])
     inputs = [input_channels(grid.density, model.config.height) for grid in train_grids]
-    rng = np.random.default_rng([config.seed, step])
-    log_path = out / "log.csv"
-    new_log = not log_path.exists()
-    with open(log_path, "a", newline="") as handle:
-        log = csv.writer(handle)
-        if new_log:
-            log.writerow(["step", "train_loss", "val_loss", "seconds"])
-        bar = tqdm(total=config.steps, initial=step, desc="training voxel CNN", unit="step", disable=not progress)
-        started = time.perf_counter()
-        while step < config.steps:
-            model.train()
-            cubes, labels = sample_batch(train_grids, inputs, config.batch_size, rng, config.augment)
-            loss = F.cross_entropy(model(cubes), labels)
-            optimizer.zero_grad()
-            loss.backward()
-            optimizer.step()
-            step += 1
-            bar.update(1)
-            bar.set_postfix(loss=f"{loss.item():.3f}")
-            validate = step % config.val_every == 0 or step == config.steps
-            model.eval()
-            val = validation_loss(model, val_grids) if validate else None
-            log.writerow([step, f"{loss.item():.5f}", f"{val:.5f}" if validate else "", f"{time.perf_counter() - started:.1f}"])
-            if validate:
-                handle.flush()
-                extra = {"kind": KIND, "step": step, "train_config": asdict(config)}
-                if val < best:
-                    best = val
-                    checkpoints.save(out / "best.pt", model, best_val=best, **extra)
-                checkpoints.save(out / "last.pt", model, optimizer, best_val=best, **extra)
-                plot_curves(log_path, out / "curves.png", "loss (cross-entropy)")
-        bar.close()
-    return out / "best.pt"
+
+    def step(network, optimizer, index, rng):
+        cubes, labels = sample_batch(train_grids, inputs, config.batch_size, rng, config.augment)
+        loss = F.cross_entropy(network(cubes), labels)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        return (loss.item(),)
+
+    def validate(network):
+        network.eval()
+        return validation_loss(network, val_grids)
+
+    run = Run(out, config.steps, config.val_every, config.seed, "training voxel CNN", ylabel="loss (cross-entropy)",
+              extra={"kind": KIND, "train_config": asdict(config)})
+    return run_training(run, model, lambda network: torch.optim.Adam(network.parameters(), lr=config.learning_rate,
+                                                                      weight_decay=config.weight_decay), step, validate, progress)

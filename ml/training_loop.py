@@ -1,0 +1,89 @@
+"""The training loop the three networks share: resume from last.pt, take steps, validate every so
+often, keep the best checkpoint (lowest validation loss), and follow the run in log.csv and
+curves.png. What a step and a validation are is each network's own (`train`, `voxelcnn_train`,
+`arrangement_train`)."""
+
+import csv
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from . import checkpoints
+
+
+@dataclass
+class Run:
+    out: Path  # the run folder
+    steps: int
+    val_every: int
+    seed: int
+    description: str  # of the progress bar
+    columns: tuple = ("train_loss",)  # what a step returns, its loss first
+    ylabel: str = "loss"  # of curves.png
+    extra: dict = field(default_factory=dict)  # saved in every checkpoint (kind, train_config)
+    fresh_rng: object = None  # rng of a run from step 0 (default: seeded with [seed, 0] as a resumed one)
+
+
+def run_training(run: Run, model, make_optimizer, step, validate, progress: bool = True) -> Path:
+    """`step(model, optimizer, step_index, rng)` updates the model once and returns the values
+    of `run.columns`; `validate(model)` returns the validation loss. Returns best.pt's path."""
+    out = Path(run.out)
+    optimizer = make_optimizer(model)
+    done, best = 0, float("inf")
+    if (out / "last.pt").exists():  # resume an interrupted run
+        model, state = checkpoints.load(out / "last.pt")
+        optimizer = make_optimizer(model)
+        optimizer.load_state_dict(state["optimizer"])
+        done, best = int(state["step"]), float(state["best_val"])
+    rng = run.fresh_rng if done == 0 and run.fresh_rng is not None else np.random.default_rng([run.seed, done])
+    log_path = out / "log.csv"
+    new_log = not log_path.exists()
+    with open(log_path, "a", newline="") as handle:
+        log = csv.writer(handle)
+        if new_log:
+            log.writerow(["step", *run.columns, "val_loss", "seconds"])
+        bar = tqdm(total=run.steps, initial=done, desc=run.description, unit="step", disable=not progress)
+        started = time.perf_counter()
+        while done < run.steps:
+            model.train()
+            values = step(model, optimizer, done, rng)
+            done += 1
+            bar.update(1)
+            bar.set_postfix(loss=f"{values[0]:.3f}")
+            validating = done % run.val_every == 0 or done == run.steps
+            val = validate(model) if validating else None
+            log.writerow([done, *(f"{v:.5f}" for v in values), f"{val:.5f}" if validating else "", f"{time.perf_counter() - started:.1f}"])
+            if validating:
+                handle.flush()
+                if val < best:
+                    best = val
+                    checkpoints.save(out / "best.pt", model, step=done, best_val=best, **run.extra)
+                checkpoints.save(out / "last.pt", model, optimizer, step=done, best_val=best, **run.extra)
+                plot_curves(log_path, out / "curves.png", run.ylabel)
+        bar.close()
+    return out / "best.pt"
+
+
+def plot_curves(log_path: Path, png: Path, ylabel: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = list(csv.DictReader(open(log_path)))
+    steps = [int(r["step"]) for r in rows]
+    figure, axis = plt.subplots(figsize=(7, 4))
+    axis.plot(steps, [float(r["train_loss"]) for r in rows], label="train loss", alpha=0.6)
+    validated = [(int(r["step"]), float(r["val_loss"])) for r in rows if r["val_loss"]]
+    if validated:
+        axis.plot(*zip(*validated), "o-", label="validation loss")
+    axis.set_xlabel("step")
+    axis.set_ylabel(ylabel)
+    axis.set_yscale("log")
+    axis.legend()
+    figure.tight_layout()
+    figure.savefig(png)
+    plt.close(figure)
