@@ -23,7 +23,7 @@ from .arrangement_features import features, truth
 from .arrangement_net import ArrangementNet, ArrangementNetConfig, Graph
 from .floor_plan import room_of_faces, room_polygons
 from .graph_cut import graph_cut
-from .training_loop import Run, run_training
+from .training_loop import Run, descend, run_training
 
 KIND = "arrangement"
 CACHE = "graphs"
@@ -187,11 +187,7 @@ def train_arrangement(data, out, config: ArrangementTrainConfig = ArrangementTra
         turns = None
         if config.augment:  # one of the 8 turns and flips of the plan per storey
             turns = [TURNS[rng.integers(0, 4)] @ np.diag([1.0, rng.choice([-1.0, 1.0])]) for _ in chosen]
-        loss = loss_of(network, chosen, turns)
-        optimizer.zero_grad()
-        loss.backward()
-        optimizer.step()
-        return (loss.item(),)
+        return (descend(optimizer, loss_of(network, chosen, turns)),)
 
     def validate(network):
         network.eval()

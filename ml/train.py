@@ -20,7 +20,7 @@ from dataset_tools.classes import NUM_CLASSES
 from .data import RecordDataset, crop_batch, pad_batch
 from .losses import hierarchy_loss
 from .model import CompletionNetwork, ModelConfig
-from .training_loop import Run, run_training
+from .training_loop import Run, descend, run_training
 
 
 @dataclass
@@ -91,10 +91,7 @@ def train(data, out, config: TrainConfig = TrainConfig(), model_config: ModelCon
         batch = make_batch(train_set, rng.integers(0, len(train_set), config.batch_size), config, rng)
         outputs = network(batch.inputs, teachers=teachers_of(batch) if config.teacher_forcing else None)
         loss, l1, ce = hierarchy_loss(outputs, batch, weights, config.tdf_weight)
-        optimizer.zero_grad()
-        loss.backward()
-        optimizer.step()
-        return loss.item(), float(l1), float(ce)
+        return descend(optimizer, loss), float(l1), float(ce)
 
     run = Run(out, config.steps, config.val_every, config.seed, "training", ("train_loss", "train_l1", "train_ce"),
               "loss (L1 + cross-entropy, all levels)", {"train_config": asdict(config)}, fresh_rng=rng)

@@ -67,6 +67,14 @@ def run_training(run: Run, model, make_optimizer, step, validate, progress: bool
     return out / "best.pt"
 
 
+def descend(optimizer, loss) -> float:
+    """One gradient step on `loss`; its value."""
+    optimizer.zero_grad()
+    loss.backward()
+    optimizer.step()
+    return loss.item()
+
+
 def plot_curves(log_path: Path, png: Path, ylabel: str) -> None:
     import matplotlib
 

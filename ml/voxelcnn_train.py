@@ -19,7 +19,7 @@ from dataset_tools.dataset_export import _one_per_cube
 from dataset_tools.grids import majority_vote
 from dataset_tools.ply import read_point_cloud
 
-from .training_loop import Run, run_training
+from .training_loop import Run, descend, run_training
 from .voxelcnn import VoxelCNN, VoxelCNNConfig, cubes_at, density_grid, input_channels
 
 KIND = "voxelcnn"
@@ -124,11 +124,7 @@ def train_voxelcnn(data, out, config: VoxelCNNTrainConfig = VoxelCNNTrainConfig(
 
     def step(network, optimizer, index, rng):
         cubes, labels = sample_batch(train_grids, inputs, config.batch_size, rng, config.augment)
-        loss = F.cross_entropy(network(cubes), labels)
-        optimizer.zero_grad()
-        loss.backward()
-        optimizer.step()
-        return (loss.item(),)
+        return (descend(optimizer, F.cross_entropy(network(cubes), labels)),)
 
     def validate(network):
         network.eval()
