@@ -30,9 +30,10 @@ def record_openings(storey: Storey) -> list[dict]:
 
     centres, classes = [], []
     for record in storey.records:
-        spec = record_specs(record)[-1]
+        specs = record_specs(record)
+        spec = specs[-1]
         with np.load(record / "grids.npz", allow_pickle=False) as grids:
-            target = grids[f"target_class_{len(record_specs(record)) - 1}"]
+            target = grids[f"target_class_{len(specs) - 1}"]
         index = np.argwhere(target > 0)
         centres.append(np.asarray(spec.origin) + (index + 0.5) * spec.voxel_size)
         classes.append(target[tuple(index.T)])
