@@ -15,6 +15,16 @@ DEFAULT_VOXELCNN = Path(__file__).parent / "models" / "voxelcnn.pt"  # the basel
 DEFAULT_ARRANGEMENT = Path(__file__).parent / "models" / "arrangement.pt"  # floor plans (ArrangementNet), likewise
 
 
+def flush_denormals(parameters) -> None:
+    """Set weights below float32's smallest normal number to exactly 0. Weight decay drives the
+    weights of dead units down through the denormal range, where CPU arithmetic is many times
+    slower: the voxel CNN's training slowed from 0.6 to 2.5 s a step and its dense pass from
+    1.7 to 6.7 s a room, with the same answers once they were zero."""
+    with torch.no_grad():
+        for parameter in parameters:
+            parameter.masked_fill_(parameter.abs() < torch.finfo(parameter.dtype).tiny, 0.0)
+
+
 def class_table() -> list[dict]:
     return [{"id": c.id, "name": c.name, "priority": c.priority, "permanent": c.permanent} for c in CLASSES]
 
@@ -49,6 +59,7 @@ def load(path, map_location="cpu"):
         else:
             model = CompletionNetwork(ModelConfig(**state["config"]))
         model.load_state_dict(state["model"])
+        flush_denormals(model.parameters())
     except (KeyError, TypeError, RuntimeError) as error:
         raise ValueError(f"{path}: not a checkpoint of this version of the {kind or 'completion'} network "
                          f"({str(error).splitlines()[0][:120]}); retrain it with `python -m ml train`") from None

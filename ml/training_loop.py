@@ -68,10 +68,11 @@ def run_training(run: Run, model, make_optimizer, step, validate, progress: bool
 
 
 def descend(optimizer, loss) -> float:
-    """One gradient step on `loss`; its value."""
+    """One gradient step on `loss`, weights kept out of the slow denormal range; its value."""
     optimizer.zero_grad()
     loss.backward()
     optimizer.step()
+    checkpoints.flush_denormals(p for group in optimizer.param_groups for p in group["params"])
     return loss.item()
 
 
