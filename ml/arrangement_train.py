@@ -1,7 +1,8 @@
 """Training and running ArrangementNet on a dataset's storeys (`python -m ml train --model arrangement`).
 
-Each storey becomes one graph: the arrangement of its true wall segments (its rooms' labeled
-meshes), the features of its rooms' scans (true point classes), and the truth of its rooms'
+Each storey becomes two graphs: the arrangements of its true wall segments (its rooms' labeled
+meshes) and of the wall planes extracted from its scans (thin walls' two faces often merge
+there), with the features of its rooms' scans (true point classes) and the truth of its rooms'
 footprints. Graphs are computed once per storey and kept in `CACHE` beside the run (they cost
 seconds each: the scans hold millions of points). A batch is several storeys side by side,
 each turned by one of the 8 rotations and flips of the plan (positions in the features turn
@@ -36,6 +37,7 @@ class ArrangementTrainConfig:
     learning_rate: float = 1e-3
     val_every: int = 100
     augment: bool = True
+    walls: tuple = ("true", "extracted")  # each storey's arrangement of its true walls and of the walls extracted from its scans
     seed: int = 0
 
 
@@ -178,8 +180,8 @@ def train_arrangement(data, out, config: ArrangementTrainConfig = ArrangementTra
     if not train_items:
         raise ValueError(f"{data}: no training storeys with footprints (a dataset made by `dataset_tools build` has them)")
     val_items = [s for s in storeys(data, "val") if s.rooms] or train_items[:2]
-    train_graphs = cached_graphs(train_items, out / CACHE, progress)
-    val_graphs = cached_graphs(val_items, out / CACHE, progress)
+    train_graphs = [g for walls in config.walls for g in cached_graphs(train_items, out / CACHE, progress, walls)]
+    val_graphs = [g for walls in config.walls for g in cached_graphs(val_items, out / CACHE, progress, walls)]
     model = ArrangementNet(model_config)
 
     def step(network, optimizer, index, rng):

@@ -35,6 +35,9 @@ def main(argv=None) -> int:
                                                        f"arrangement: {plans.val_every})")
     command.add_argument("--teacher-forcing", action="store_true", help="feed later groups the truth (ablation)")
     command.add_argument("--no-augment", action="store_true")
+    command.add_argument("--walls", choices=["both", *WALL_SOURCES], default="both",
+                         help="arrangement: learn from the arrangements of the true walls, of walls extracted from the scans, "
+                              "or both (default)")
     command.add_argument("--density-only", action="store_true",
                          help="voxelcnn: the paper's density input alone, without the relative-height channel (docs/voxelcnn.md)")
     command.add_argument("--yaw-fraction", type=float, default=defaults.yaw_fraction,
@@ -169,7 +172,9 @@ def main(argv=None) -> int:
         from .arrangement_train import train_arrangement
 
         try:
-            best = train_arrangement(args.data, args.out, ArrangementTrainConfig(**given, augment=not args.no_augment, seed=args.seed))
+            walls = WALL_SOURCES if args.walls == "both" else (args.walls,)
+            best = train_arrangement(args.data, args.out, ArrangementTrainConfig(**given, augment=not args.no_augment, walls=walls,
+                                                                                 seed=args.seed))
         except (ValueError, FileNotFoundError) as error:
             print(f"error: {error}", file=sys.stderr)
             return 2
