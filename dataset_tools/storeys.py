@@ -84,11 +84,11 @@ def storey_points(storey: Storey) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(points), np.concatenate(classes)
 
 
-def wall_segments(mesh, labels_of_walls=(WALL,), min_length: float = MIN_WALL_LENGTH) -> np.ndarray:
+def wall_segments(mesh, min_length: float = MIN_WALL_LENGTH) -> np.ndarray:
     """(k, 2, 2) plan segments of a labeled mesh's vertical wall planes: faces grouped by plane
     (normal and offset to 1 cm), each plane's faces projected on its line, from the lowest to the
     highest reach along it. Planes shorter than `min_length` are left out."""
-    keep = np.isin(mesh.labels, labels_of_walls)
+    keep = mesh.labels == WALL
     triangles = mesh.triangles[keep]
     if len(triangles) == 0:
         return np.zeros((0, 2, 2))

@@ -165,6 +165,14 @@ def build_arrangement(segments: np.ndarray, extension: float = EXTENSION, margin
     return _graph(result["vertices"], result["triangles"], result["segments"], result["segment_markers"].ravel(), lines)
 
 
+def proximity_groups(points: np.ndarray, radius: float) -> np.ndarray:
+    """(n,) group index of each point: points closer than `radius`, directly or through others,
+    share a group."""
+    pairs = cKDTree(points).query_pairs(radius, output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(points),) * 2)
+    return connected_components(graph, directed=False)[1]
+
+
 def _split_at_crossings(lines: list[Line], snap: float = 1e-5):
     """(points (n, 2), pieces (k, 2) point indices, markers (k,)): every line interval cut where
     other lines cross it, points closer than `snap` merged, so the triangulation receives
@@ -187,9 +195,7 @@ def _split_at_crossings(lines: list[Line], snap: float = 1e-5):
             raw.append(np.array([line.point(t) for t in ts]))
             owners.append(k)
     stacked = np.concatenate(raw)
-    pairs = cKDTree(stacked).query_pairs(snap, output_type="ndarray")
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(stacked),) * 2)
-    _, label = connected_components(graph, directed=False)
+    label = proximity_groups(stacked, snap)
     points = np.zeros((label.max() + 1, 2))
     points[label] = stacked
     pieces, markers, first = [], [], 0

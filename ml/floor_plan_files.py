@@ -12,15 +12,13 @@ wall face, overlapping it along its length) as the group's extent along the wall
 from pathlib import Path
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
 from dataset_tools.classes import CEILING, DOOR, DOOR_FRAME, SLANTED_CEILING, WINDOW, class_colors
 from dataset_tools.floor_plans import plan_meshes, room_feature, wall_feature, write_floor_plan
 from dataset_tools.ply import write_polygon_mesh
 from dataset_tools.polygons import point_in_polygon
 
+from .arrangement import proximity_groups
 from .arrangement_features import floor_height
 
 REACH = 0.35  # m from a wall face within which an opening's voxels belong to that wall
@@ -33,9 +31,7 @@ def opening_groups(centres: np.ndarray, classes: np.ndarray, voxel_size: float) 
     centres, classes = centres[keep], classes[keep]
     if len(centres) == 0:
         return []
-    pairs = cKDTree(centres).query_pairs(1.5 * voxel_size, output_type="ndarray")
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(centres),) * 2)
-    _, group = connected_components(graph, directed=False)
+    group = proximity_groups(centres, 1.5 * voxel_size)
     groups = []
     for g in range(group.max() + 1):
         members = group == g
