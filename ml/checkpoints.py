@@ -58,6 +58,8 @@ def load(path, map_location="cpu"):
             model = ArrangementNet(ArrangementNetConfig(**state["config"]))
         else:
             model = CompletionNetwork(ModelConfig(**state["config"]))
+            if "train_config" in state:
+                model.calibrate(state["train_config"]["class_weights"][0])
         model.load_state_dict(state["model"])
         flush_denormals(model.parameters())
     except (KeyError, TypeError, RuntimeError) as error:

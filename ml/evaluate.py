@@ -27,6 +27,7 @@ def evaluate(data, checkpoint, split: str, out=None, json_path=None, pictures: i
     dataset = RecordDataset(data, split, encoding)
     matrix = np.zeros((len(CLASSES), len(CLASSES)), dtype=np.int64)
     scanned = np.zeros_like(matrix)
+    copied = np.zeros_like(matrix)  # the scan's occupied voxels as the prediction: what the network adds
     out = Path(out) if out else None
     for index in tqdm(range(len(dataset)), desc=f"evaluating {split}", unit="room"):
         sample = dataset[index]
@@ -34,15 +35,17 @@ def evaluate(data, checkpoint, split: str, out=None, json_path=None, pictures: i
         predicted = classify(model, scan.density) if kind == "voxelcnn" else complete(model, sample.inputs, budget)[-1][1]
         truth = sample.classes[-1].numpy()
         matrix += confusion(truth, predicted)
+        copied += confusion(truth, (sample.inputs[-1][1] >= 0.5).numpy().astype(np.uint8))
         scanned += confusion(scan.labels, predicted, mask=scan.density > 0)
         if out is not None and index < pictures:
             top_down_comparison(out / f"{sample.record}.png", truth, predicted, sample.record)
     results = table_2(matrix)
     results.update(segmentation(scanned))
+    results["scan_completion"] = table_2(copied)["completion"]
     results.update(split=split, rooms=len(dataset), model=kind, confusion=matrix.tolist(), scan_confusion=scanned.tolist())
     if json_path:
-        write_json(json_path, {k: results[k] for k in ("completion", "class_iou", "mean_iou", "overall_accuracy", "precision",
-                                                       "recall", "split", "rooms", "model")})
+        write_json(json_path, {k: results[k] for k in ("completion", "class_iou", "mean_iou", "scan_completion", "overall_accuracy",
+                                                       "precision", "recall", "split", "rooms", "model")})
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         write_json(out / "results.json", results)
@@ -53,7 +56,10 @@ def evaluate(data, checkpoint, split: str, out=None, json_path=None, pictures: i
 
 def report(results: dict) -> str:
     """Table 2 and the scan-voxel metrics, as Markdown."""
-    return markdown(results) + "\n" + segmentation_markdown(results, np.asarray(results["scan_confusion"]))
+    scan = results["scan_completion"]
+    return (markdown(results) + f"\nThe scan alone (its occupied voxels, no network): precision {100 * scan['precision']:.1f}, "
+            f"recall {100 * scan['recall']:.1f}, IoU {100 * scan['iou']:.1f}.\n\n"
+            + segmentation_markdown(results, np.asarray(results["scan_confusion"])))
 
 
 def top_down_comparison(path: Path, truth: np.ndarray, predicted: np.ndarray, title: str, names=("target", "prediction")) -> None:

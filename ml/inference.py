@@ -61,4 +61,4 @@ def complete(model, inputs: list[torch.Tensor], budget: int = DEFAULT_BUDGET) ->
 def _run(model, inputs):
     with torch.inference_mode():
         outputs = model([x[None] for x in inputs])
-    return [(tdf[0, 0].numpy(), logits[0].argmax(dim=0).numpy().astype(np.uint8)) for tdf, logits in outputs]
+    return [(tdf[0, 0].numpy(), model.labels(logits)[0].numpy().astype(np.uint8)) for tdf, logits in outputs]

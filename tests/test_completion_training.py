@@ -87,7 +87,15 @@ def test_a_short_training_run_lowers_the_loss_and_checkpoints_round_trip(dataset
     again, _ = checkpoints.load(best)
     again.eval()
     with torch.no_grad():
-        assert torch.equal(model(batch.inputs)[2][1], again(batch.inputs)[2][1])
+        logits = model(batch.inputs)[2][1]
+        assert torch.equal(logits, again(batch.inputs)[2][1])
+    # labels undo the empty class's loss weight (0.3 by default): a voxel is called occupied
+    # only where its best class beats empty by log(1 / 0.3), not by the weighted margin
+    assert float(model.empty_offset) == pytest.approx(-np.log(config.class_weights[0]))
+    assert torch.equal(model.labels(logits) > 0, logits[:, 1:].max(dim=1).values > logits[:, 0] + np.log(1 / 0.3))
+    leads = torch.zeros(1, 9, 3, 1, 1)
+    leads[0, 6, :, 0, 0] = torch.tensor([0.5, 1.0, 1.5])  # wall's lead over empty; log(1 / 0.3) = 1.2
+    assert model.labels(leads).flatten().tolist() == [0, 0, 6]
     # resuming continues from the last checkpoint instead of starting over
     train(dataset, tmp_path / "run", replace(config, steps=50), SMALL, progress=False)
     steps = [int(r.split(",")[0]) for r in (tmp_path / "run" / "log.csv").read_text().splitlines()[1:]]
@@ -119,6 +127,8 @@ def test_evaluate_writes_table_2_as_json_markdown_and_pictures(dataset, tmp_path
     assert set(written["completion"]) == {"precision", "recall", "iou"}
     assert all(0 <= v <= 1 for v in [*written["completion"].values(), *written["class_iou"].values(), written["mean_iou"]])
     assert np.array(results["confusion"]).sum() > 0
+    scan = written["scan_completion"]  # the scan alone lies on the target and misses part of it
+    assert scan["precision"] > 0.9 and 0.2 < scan["recall"] < 1
     assert "| precision | recall | IoU |" in (tmp_path / "eval" / "results.md").read_text()
     assert len(list((tmp_path / "eval").glob("*.png"))) == 3  # confusion matrix and two rooms
 

@@ -46,13 +46,13 @@ def test_the_default_model_completes_a_house_it_never_saw(room):
     model.eval()
     matrix = sum(confusion(dataset[i].classes[-1].numpy(), complete(model, dataset[i].inputs)[-1][1]) for i in range(len(dataset)))
     results = table_2(matrix)
-    scanned = sum(int((dataset[i].inputs[-1][1] >= 0.5).sum()) for i in range(len(dataset)))
-    # measured on this house: completion IoU 0.69, floor 0.81, ceiling 0.70, wall 0.60 (the
+    seen = sum(int(((dataset[i].inputs[-1][1] >= 0.5) & (dataset[i].classes[-1] > 0)).sum()) for i in range(len(dataset)))
+    # measured on this house: completion IoU 0.79, floor 0.81, ceiling 0.75, wall 0.74 (the
     # issue's targets of 0.9 and 0.85 are not reached yet: docs/results.md)
-    assert results["completion"]["iou"] >= 0.62, results
-    assert matrix[1:, 1:].sum() > 1.3 * scanned  # measured 1.4 x the occupied voxels the scan shows
+    assert results["completion"]["iou"] >= 0.72, results
+    assert matrix[1:, 1:].sum() > 1.05 * seen  # finds 1.10 x the true voxels the scan shows (the scan: 82%)
     for name in ("floor", "ceiling", "wall"):
-        assert results["class_iou"][name] >= 0.55, results
+        assert results["class_iou"][name] >= 0.68, results
 
 
 def test_predict_uses_the_default_model_on_a_scan_ply(room, tmp_path):
@@ -91,7 +91,7 @@ def test_structures_from_the_default_models_predictions(room, tmp_path):
     data, _ = room
     predicted = score_split(data, "all", "predicted", tmp_path / "predicted")
     true = score_split(data, "all", "true", tmp_path / "true")
-    # measured on this house: predicted 0.987 / 0.991, true 0.992 / 0.991 (completeness / correctness)
+    # measured on this house: predicted 0.993 / 0.990, true 0.992 / 0.991 (completeness / correctness)
     assert true["completeness"] >= 0.97 and true["correctness"] >= 0.97, true
     assert predicted["completeness"] >= 0.93 and predicted["correctness"] >= 0.93, predicted
     assert all((tmp_path / "predicted" / r["record"] / "planes.json").exists() for r in predicted["rooms"])

@@ -76,6 +76,9 @@ def test_realistic_walk_and_partial_coverage():
     assert pitch.min() < -15 and pitch.max() > 5  # looks down at the floor and up at the walls' tops
     yaw = np.unwrap(np.arctan2(forward[:, 1], forward[:, 0]))
     assert np.ptp(yaw) > np.radians(180)  # sweeps around the room
+    centre = np.array(room.layout["footprint"]).mean(axis=0)
+    across = np.einsum("ij,ij->i", forward[:, :2], centre - full.positions[:, :2]) > 0
+    assert 0.3 < across.mean() < 0.7  # turns round to look across the room, not only at the nearest walls
 
 
 @pytest.mark.parametrize("content, message", [
