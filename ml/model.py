@@ -193,9 +193,9 @@ class CompletionNetwork(nn.Module):
     def calibrate(self, empty_weight: float) -> None:
         """Undo the empty class's loss weight w_0 when labeling. Cross-entropy weighted by w_0
         trains the network to call a voxel occupied once w_c p(c) > w_0 p(empty), not p(c) >
-        p(empty): with w_0 = 0.3 walls came out two voxels thick (the default model on the test
-        split: precision 0.78, recall 0.87, IoU 0.70). Adding log(1 / w_0) to the empty logit
-        restores the unweighted decision (0.92, 0.79, 0.75); nothing is tuned."""
+        p(empty): with w_0 = 0.3 walls came out two voxels thick (the previous default model on
+        its test split: precision 0.78, recall 0.87, IoU 0.70). Adding log(1 / w_0) to the
+        empty logit restores the unweighted decision (0.92, 0.79, 0.75); nothing is tuned."""
         self.empty_offset.fill_(-math.log(empty_weight))
 
     def labels(self, logits: torch.Tensor) -> torch.Tensor:
