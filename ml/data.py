@@ -1,9 +1,9 @@
 """Records as tensors: loading, the 8 x augmentation (plus small yaw), padding with a mask, crops.
 
-A sample holds, per level (coarse to fine), the input (5, x, y, z): FTDF / d_max and the surface
+A sample holds, per level (coarse to fine), the input (10, x, y, z): FTDF / d_max and the surface
 channel (or the projective TSDF / d_max and a known-space channel for the baseline encoding),
-then the three room-frame channels of `frame_channels`,
-the target TDF (1, x, y, z) and the target classes (x, y, z). Level l's shape is the coarsest
+then the three room-frame channels of `frame_channels` and the three column channels of
+`column_channels` and the two line channels of `line_channels`, the target TDF (1, x, y, z) and the target classes (x, y, z). Level l's shape is the coarsest
 shape times 2^l, and stays so through augmentation, padding and cropping.
 """
 
@@ -45,21 +45,65 @@ def frame_channels(shape, low, high, reach: float) -> torch.Tensor:
     return torch.stack([(d.clamp(0, reach) + 1) / (reach + 1) for d in (z - low[2], high[2] - z, side)])
 
 
+def column_channels(occupied: np.ndarray, low, high, reach: float) -> torch.Tensor:
+    """(3, x, y, z): the share of scanned voxels in each voxel's column from it up to the top of
+    the box [low, high] and from the bottom of the box up to it, and how near the column lies to
+    a column with anything scanned (1 on one, falling to 1 / (reach + 1) from reach voxels away).
+
+    Why: a wall behind a wardrobe is hidden from every pose but seen above it, so its column is
+    densely scanned above the hidden part, while a room's inside has only floor and ceiling in
+    its columns; and the part of an L-shaped room's bounding box outside the room has no
+    scanned column at all. Both lie metres away from the voxel in question, beyond what a few
+    layers see. Turns and flips about the vertical axis move these channels with the grid."""
+    occupied = np.asarray(occupied, dtype=bool)
+    count = occupied.astype(np.float32)
+    z = np.arange(occupied.shape[2], dtype=np.float32)
+    above = np.cumsum(count[..., ::-1], axis=2)[..., ::-1] / np.maximum(float(high[2]) - z + 1, 1)
+    below = np.cumsum(count, axis=2) / np.maximum(z - float(low[2]) + 1, 1)
+    seen = occupied.any(axis=2)
+    distance = ndimage.distance_transform_edt(~seen) if seen.any() else np.full(seen.shape, reach)
+    near = (reach + 1 - np.clip(distance, 0, reach)) / (reach + 1)
+    near = np.broadcast_to(near[..., None], occupied.shape)
+    return torch.from_numpy(np.stack([np.clip(above, 0, 1), np.clip(below, 0, 1), near]).astype(np.float32))
+
+
+def line_channels(occupied: np.ndarray, low, high) -> torch.Tensor:
+    """(2, x, y, z): the larger and the smaller of the scanned shares of the voxel's two
+    horizontal lines through the box [low, high] (the x line at its y and z, the y line at its x
+    and z: scanned voxels over the box's length).
+
+    Why: a wall hidden behind a wardrobe as high as the room is seen nowhere in its columns,
+    but the rest of the wall is seen along the same line, which a room's inside is not. The
+    larger and smaller share, not the x and y ones, so that quarter turns keep the channels."""
+    occupied = np.asarray(occupied, dtype=np.float32)
+    along_x = occupied.sum(axis=0, keepdims=True) / max(float(high[0] - low[0] + 1), 1.0)
+    along_y = occupied.sum(axis=1, keepdims=True) / max(float(high[1] - low[1] + 1), 1.0)
+    along_x, along_y = np.broadcast_arrays(along_x, along_y)
+    shares = np.clip(np.stack([np.maximum(along_x, along_y), np.minimum(along_x, along_y)]), 0, 1)
+    return torch.from_numpy(shares.astype(np.float32))
+
+
 def model_inputs(scan_channels: list[np.ndarray], occupied_finest: np.ndarray, d_max: float) -> list[torch.Tensor]:
-    """Per level (5, x, y, z) float32: the level's two scan channels followed by its frame
-    channels, from the finest level's occupied voxels (levels coarse to fine)."""
+    """Per level (10, x, y, z) float32: the level's two scan channels followed by its frame,
+    column and line channels, from the finest level's occupied voxels (levels coarse to fine; a coarser
+    voxel counts as scanned when any finest voxel inside it is)."""
+    occupied_finest = np.asarray(occupied_finest, dtype=bool)
     low, high = scan_box(occupied_finest)
     inputs = []
     for level, channels in enumerate(scan_channels):
         factor = 2 ** (len(scan_channels) - 1 - level)
         scan = torch.from_numpy(np.asarray(channels, dtype=np.float32))
-        inputs.append(torch.cat([scan, frame_channels(scan.shape[-3:], low // factor, high // factor, d_max)]))
+        shape = scan.shape[-3:]
+        occupied = occupied_finest.reshape(shape[0], factor, shape[1], factor, shape[2], factor).any(axis=(1, 3, 5))
+        inputs.append(torch.cat([scan, frame_channels(shape, low // factor, high // factor, d_max),
+                                 column_channels(occupied, low // factor, high // factor, d_max),
+                                 line_channels(occupied, low // factor, high // factor)]))
     return inputs
 
 
 @dataclass
 class Sample:
-    inputs: list[torch.Tensor]  # per level (5, x, y, z) float32
+    inputs: list[torch.Tensor]  # per level (10, x, y, z) float32
     tdf: list[torch.Tensor]  # per level (1, x, y, z) float32
     classes: list[torch.Tensor]  # per level (x, y, z) int64
     record: str
@@ -132,13 +176,13 @@ def augment(sample: Sample, quarter_turns: int, flip: bool, yaw_deg: float, d_ma
             turned = ndimage.rotate(classes[level].numpy(), yaw_deg, axes=(0, 1), reshape=False, order=0)
             classes[level] = torch.from_numpy(turned.astype(np.int64))
             tdfs[level] = torch.from_numpy(target_tdf(turned > 0, d_max)[None])
-        inputs = model_inputs(channels, occupied, d_max)  # the frame channels of the turned scan's box
+        inputs = model_inputs(channels, occupied, d_max)  # the frame, column and line channels of the turned scan
     return Sample(inputs, tdfs, classes, sample.record)
 
 
 @dataclass
 class Batch:
-    inputs: list[torch.Tensor]  # per level (n, 5, x, y, z)
+    inputs: list[torch.Tensor]  # per level (n, 10, x, y, z)
     tdf: list[torch.Tensor]  # per level (n, 1, x, y, z)
     classes: list[torch.Tensor]  # per level (n, x, y, z)
     mask: list[torch.Tensor]  # per level (n, x, y, z) bool: True inside the room's own grid

@@ -1,12 +1,12 @@
 """Running the completion network on one room within a memory budget: whole when it fits,
 otherwise in overlapping tiles along x and y.
 
-The network is fully convolutional and its inputs carry the room-frame channels of the whole
-grid, so a tile with a margin around it sees nearly what the whole room shows it there; only
-its core is kept. Tiles run the whole hierarchy on aligned crops of every level. The exact
-receptive field of the hierarchy (group after group, level after level) spans several metres,
-so tiled results are close to, not bit-identical with, a whole-room pass; tests measure the
-agreement on a real room.
+The network is fully convolutional and its inputs carry the room-frame, column and line
+channels of the whole grid, so a tile with a margin around it sees nearly what the whole room
+shows it there; only its core is kept. Tiles run the whole hierarchy on aligned crops of every
+level. The exact receptive field of the hierarchy (group after group, level after level) spans
+several metres, so tiled results are close to, not bit-identical with, a whole-room pass; tests
+measure the agreement on a real room.
 """
 
 import math

@@ -15,7 +15,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from dataset_tools.classes import CEILING, FLOOR, SLANTED_CEILING, WALL
+from dataset_tools.classes import CEILING, FLOOR, SLANTED_CEILING, WALL, WINDOW
 
 from .planes import Plane, dominant_direction
 
@@ -109,7 +109,8 @@ def build_layout(planes: list[Plane], points: np.ndarray, covered, voxel_size: f
     (n, 3) inlier coordinates; `covered` ((m, 2) xy -> (m,) bool) the floor area the scan shows."""
     floors = [p for p in planes if p.label == FLOOR and p.kind == "horizontal"]
     ceilings = [p for p in planes if p.label in (CEILING, SLANTED_CEILING) and p.kind != "vertical"]
-    walls = [p for p in planes if p.kind == "vertical" and p.label in (WALL, FLOOR)]
+    # a vertical plane whose inliers are mostly window is still the wall the window sits in
+    walls = [p for p in planes if p.kind == "vertical" and p.label in (WALL, WINDOW, FLOOR)]
     missing = [f"no {name} plane" for name, found in (("floor", floors), ("ceiling", ceilings)) if not found]
     if len([p for p in walls if p.label == WALL]) < 3:
         missing.append(f"{len([p for p in walls if p.label == WALL])} wall planes (a room needs at least 3)")

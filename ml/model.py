@@ -16,7 +16,7 @@ from torch import nn
 
 from .groups import GROUPS, assemble, pad_to_even, space_to_groups, split
 
-INPUT_CHANNELS = 5  # FTDF and surface channel (paper Eq. 1 and 3), then 3 room-frame channels (ml.data)
+INPUT_CHANNELS = 10  # FTDF and surface channel (paper Eq. 1 and 3), then room-frame, column and line channels (ml.data)
 
 
 @dataclass
@@ -125,7 +125,7 @@ class Level(nn.Module):
         self.groups = nn.ModuleList(GroupHead(config) for _ in range(GROUPS))
 
     def forward(self, scan, coarser=None, teacher=None, naive=False):
-        """scan : (n, 5, x, y, z) at this level (even sizes); coarser : (n, 1 + classes, x, y, z)
+        """scan : (n, 10, x, y, z) at this level (even sizes); coarser : (n, 1 + classes, x, y, z)
         the coarser level's prediction upsampled here; teacher : optional (n, 1 + classes, x, y, z)
         ground truth fed to later groups instead of predictions (teacher forcing).
         Returns TDF (n, 1, x, y, z) and class logits (n, classes, x, y, z)."""
@@ -205,7 +205,7 @@ class CompletionNetwork(nn.Module):
         return shifted.argmax(dim=1)
 
     def forward(self, scans: list[torch.Tensor], teachers=None, naive=False):
-        """scans : per level (n, 5, x_l, y_l, z_l), each level twice the previous one's size.
+        """scans : per level (n, 10, x_l, y_l, z_l), each level twice the previous one's size.
         Returns per level (tdf, class logits), cropped back to each scan's size."""
         outputs, coarser = [], None
         for level, (network, scan) in enumerate(zip(self.levels, scans)):

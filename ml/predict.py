@@ -31,8 +31,8 @@ def read_points(path: Path) -> np.ndarray:
 
 
 def encode_points(points: np.ndarray, settings: ExportSettings = ExportSettings()):
-    """(inputs per level (5, x, y, z), specs): the export's encoding of a raw scan, with the
-    room-frame channels of its points' bounding box, as a record gets them."""
+    """(inputs per level (10, x, y, z), specs): the export's encoding of a raw scan, with the
+    room-frame, column and line channels of its points' bounding box, as a record gets them."""
     if len(points) == 0:
         raise ValueError("the point cloud is empty")
     specs = room_specs(points.min(axis=0), points.max(axis=0), settings.voxel_sizes, settings.memory_budget)

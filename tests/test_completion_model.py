@@ -3,7 +3,7 @@
 import torch
 
 from ml.groups import assemble, pad_to_even, space_to_groups, split
-from ml.model import CompletionNetwork, ModelConfig
+from ml.model import INPUT_CHANNELS, CompletionNetwork, ModelConfig
 
 
 def test_eight_groups_tile_the_grid_exactly_for_odd_sizes_too():
@@ -30,7 +30,7 @@ def test_eight_groups_tile_the_grid_exactly_for_odd_sizes_too():
 def test_unrolled_and_naive_schedules_give_identical_outputs():
     torch.manual_seed(0)
     network = CompletionNetwork(ModelConfig(levels=3)).eval()
-    scans = [torch.randn(2, 5, 5, 4, 3), torch.randn(2, 5, 10, 8, 6), torch.randn(2, 5, 20, 16, 12)]
+    scans = [torch.randn(2, INPUT_CHANNELS, 5, 4, 3), torch.randn(2, INPUT_CHANNELS, 10, 8, 6), torch.randn(2, INPUT_CHANNELS, 20, 16, 12)]
     with torch.no_grad():
         unrolled = network(scans)
         naive = network(scans, naive=True)
@@ -50,7 +50,7 @@ def test_later_groups_see_earlier_predictions():
     """Changing group 0's prediction features changes group 7's output, never the reverse."""
     torch.manual_seed(1)
     network = CompletionNetwork(ModelConfig(levels=1)).eval()
-    scan = [torch.randn(1, 5, 4, 4, 4)]
+    scan = [torch.randn(1, INPUT_CHANNELS, 4, 4, 4)]
     with torch.no_grad():
         before = network(scan)[0][1]
         network.levels[0].predictions[0].bias.add_(1.0)

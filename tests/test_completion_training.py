@@ -11,7 +11,7 @@ from dataset_tools.export_run import export
 from dataset_tools.house_files import write_house
 from dataset_tools.house_generator import generate_house
 from ml import checkpoints
-from ml.data import RecordDataset, augment, model_inputs, pad_batch
+from ml.data import RecordDataset, augment, column_channels, line_channels, model_inputs, pad_batch
 from ml.losses import hierarchy_loss, level_loss
 from ml.model import ModelConfig
 from ml.train import TrainConfig, train
@@ -42,6 +42,31 @@ def test_padding_never_counts_in_the_loss():
     assert torch.allclose(before, after)
 
 
+def test_column_channels_by_hand():
+    # a 2 x 1 x 5 box: the first column scanned at its top two voxels (a wall seen above a
+    # wardrobe), the second column not at all (outside an L-shaped room)
+    occupied = np.zeros((2, 1, 5), dtype=bool)
+    occupied[0, 0, 3:] = True
+    above, below, near = column_channels(occupied, (0, 0, 0), (1, 0, 4), reach=3).numpy()
+    assert np.allclose(above[0, 0], [2 / 5, 2 / 4, 2 / 3, 2 / 2, 1 / 1])  # scanned share from z up to the top
+    assert np.allclose(below[0, 0], [0, 0, 0, 1 / 4, 2 / 5])  # from the bottom up to z
+    assert np.allclose(above[1], 0) and np.allclose(below[1], 0)
+    assert np.allclose(near[0], 1.0) and np.allclose(near[1], 3 / 4)  # one column away, reach 3
+
+
+def test_line_channels_by_hand():
+    # a 4 x 2 x 1 box: along x, the line at y = 0 has three of its four voxels scanned (a wall
+    # with a hidden stretch), the line at y = 1 one; along y, every line has one of its two
+    occupied = np.zeros((4, 2, 1), dtype=bool)
+    occupied[:3, 0, 0] = True
+    occupied[3, 1, 0] = True
+    larger, smaller = line_channels(occupied, (0, 0, 0), (3, 1, 0)).numpy()
+    assert np.allclose(larger[:, 0, 0], 3 / 4) and np.allclose(larger[:, 1, 0], 1 / 2)
+    assert np.allclose(smaller[:, 0, 0], 1 / 2) and np.allclose(smaller[:, 1, 0], 1 / 4)
+    turned = line_channels(np.rot90(occupied, 1, axes=(0, 1)), (0, 0, 0), (1, 3, 0)).numpy()
+    assert np.allclose(turned, np.rot90(np.stack([larger, smaller]), 1, axes=(1, 2)))  # quarter turns keep them
+
+
 def test_batches_pad_to_the_largest_room_with_a_mask(dataset):
     records = RecordDataset(dataset, "all")
     samples = [records[i] for i in range(3)]
@@ -68,7 +93,7 @@ def test_augmentation_moves_inputs_and_targets_together(dataset, quarter_turns, 
         if quarter_turns % 2:
             assert moved.classes[level].shape[:2] == sample.classes[level].shape[:2][::-1]
     assert torch.equal(augment(sample, 0, False, 0.0, 3).classes[2], sample.classes[2])
-    # the room-frame channels are those of the moved scan's own bounding box
+    # the room-frame, column and line channels are those of the moved scan itself
     again = model_inputs([x[:2].numpy() for x in moved.inputs], moved.inputs[-1][1].numpy() >= 0.5, 3)
     assert all(torch.allclose(a, b) for a, b in zip(again, moved.inputs))
 

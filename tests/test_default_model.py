@@ -47,12 +47,13 @@ def test_the_default_model_completes_a_house_it_never_saw(room):
     matrix = sum(confusion(dataset[i].classes[-1].numpy(), complete(model, dataset[i].inputs)[-1][1]) for i in range(len(dataset)))
     results = table_2(matrix)
     seen = sum(int(((dataset[i].inputs[-1][1] >= 0.5) & (dataset[i].classes[-1] > 0)).sum()) for i in range(len(dataset)))
-    # measured on this house: completion IoU 0.79, floor 0.81, ceiling 0.75, wall 0.74 (the
-    # issue's targets of 0.9 and 0.85 are not reached yet: docs/results.md)
-    assert results["completion"]["iou"] >= 0.72, results
-    assert matrix[1:, 1:].sum() > 1.05 * seen  # finds 1.10 x the true voxels the scan shows (the scan: 82%)
+    # measured on this house: completion IoU 0.864, floor 0.901, ceiling 0.928, wall 0.840, mean
+    # 0.610 (the 0.9 for completion is not reached yet: docs/results.md)
+    assert results["completion"]["iou"] >= 0.80, results
+    assert matrix[1:, 1:].sum() > 1.10 * seen  # finds 1.145 x the true voxels the scan shows (the scan: 82%)
     for name in ("floor", "ceiling", "wall"):
-        assert results["class_iou"][name] >= 0.68, results
+        assert results["class_iou"][name] >= 0.78, results
+    assert results["mean_iou"] >= 0.55, results
 
 
 def test_predict_uses_the_default_model_on_a_scan_ply(room, tmp_path):

@@ -49,14 +49,15 @@ def attic(yaw_deg=0.0) -> LabeledMesh:
     return polygons_mesh([p for p, _ in polygons], [label for _, label in polygons], yaw_deg)
 
 
-def l_room(height=2.5) -> LabeledMesh:
-    """An L of 14 m2: 5 x 2 m with 2 x 2 m on top of its left end, 2.5 m high."""
+def l_room(height=2.5, window_walls=()) -> LabeledMesh:
+    """An L of 14 m2: 5 x 2 m with 2 x 2 m on top of its left end, 2.5 m high; the walls whose
+    indices (counter-clockwise from the one along y = 0) are in `window_walls` labeled window."""
     outline = [(0, 0), (5, 0), (5, 2), (2, 2), (2, 4), (0, 4)]
     fan = [(2, 2), (2, 4), (0, 4), (0, 0), (5, 0), (5, 2)]  # the inner corner sees every edge
     polygons = [[(x, y, 0) for x, y in fan], [(x, y, height) for x, y in fan[:1] + fan[1:][::-1]]]
     for (x0, y0), (x1, y1) in zip(outline, outline[1:] + outline[:1]):
         polygons.append([(x0, y0, 0), (x1, y1, 0), (x1, y1, height), (x0, y0, height)])
-    return polygons_mesh(polygons, [FLOOR, CEILING] + [WALL] * len(outline))
+    return polygons_mesh(polygons, [FLOOR, CEILING] + [WINDOW if k in window_walls else WALL for k in range(len(outline))])
 
 
 def voxel_centres(mesh: LabeledMesh, voxel=VOXEL):
@@ -122,6 +123,16 @@ def test_l_shaped_room_layout_and_clutter_removal(tmp_path):
     # without semantics the closet's front becomes a wall plane and its top a floor-high plane
     raw = extract(centres, None, VOXEL)
     assert len([p for p in raw.planes if p.kind == "vertical"]) > 6
+
+
+def test_a_plane_labeled_window_bounds_the_room_like_a_wall():
+    """A window sits in a wall: a predicted wall mostly called window still closes the room
+    (before, the layout said "no wall bounds it on its -x side")."""
+    centres, classes = voxel_centres(l_room(window_walls=(5,)))  # the wall along x = 0
+    result = extract(centres, classes, VOXEL)
+    assert WINDOW in [p.label for p in result.planes if p.kind == "vertical"]
+    assert result.layout is not None and watertight(result.layout), result.problem
+    assert abs(result.layout.footprint_area - 14.0) < 0.02 * 14
 
 
 def test_majority_label():
