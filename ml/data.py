@@ -2,9 +2,10 @@
 
 A sample holds, per level (coarse to fine), the input (10, x, y, z): FTDF / d_max and the surface
 channel (or the projective TSDF / d_max and a known-space channel for the baseline encoding),
-then the three room-frame channels of `frame_channels` and the three column channels of
-`column_channels` and the two line channels of `line_channels`, the target TDF (1, x, y, z) and the target classes (x, y, z). Level l's shape is the coarsest
-shape times 2^l, and stays so through augmentation, padding and cropping.
+then the three room-frame channels of `frame_channels`, the three column channels of
+`column_channels` and the two line channels of `line_channels`; the target TDF (1, x, y, z) and
+the target classes (x, y, z). Level l's shape is the coarsest shape times 2^l, and stays so
+through augmentation, padding and cropping.
 """
 
 import json
@@ -64,7 +65,7 @@ def column_channels(occupied: np.ndarray, low, high, reach: float) -> torch.Tens
     distance = ndimage.distance_transform_edt(~seen) if seen.any() else np.full(seen.shape, reach)
     near = (reach + 1 - np.clip(distance, 0, reach)) / (reach + 1)
     near = np.broadcast_to(near[..., None], occupied.shape)
-    return torch.from_numpy(np.stack([np.clip(above, 0, 1), np.clip(below, 0, 1), near]).astype(np.float32))
+    return torch.from_numpy(np.stack([above, below, near]).astype(np.float32))
 
 
 def line_channels(occupied: np.ndarray, low, high) -> torch.Tensor:
@@ -79,14 +80,13 @@ def line_channels(occupied: np.ndarray, low, high) -> torch.Tensor:
     along_x = occupied.sum(axis=0, keepdims=True) / max(float(high[0] - low[0] + 1), 1.0)
     along_y = occupied.sum(axis=1, keepdims=True) / max(float(high[1] - low[1] + 1), 1.0)
     along_x, along_y = np.broadcast_arrays(along_x, along_y)
-    shares = np.clip(np.stack([np.maximum(along_x, along_y), np.minimum(along_x, along_y)]), 0, 1)
-    return torch.from_numpy(shares.astype(np.float32))
+    return torch.from_numpy(np.stack([np.maximum(along_x, along_y), np.minimum(along_x, along_y)]).astype(np.float32))
 
 
 def model_inputs(scan_channels: list[np.ndarray], occupied_finest: np.ndarray, d_max: float) -> list[torch.Tensor]:
     """Per level (10, x, y, z) float32: the level's two scan channels followed by its frame,
-    column and line channels, from the finest level's occupied voxels (levels coarse to fine; a coarser
-    voxel counts as scanned when any finest voxel inside it is)."""
+    column and line channels, from the finest level's occupied voxels (levels coarse to fine; a
+    coarser voxel counts as scanned when any finest voxel inside it is)."""
     occupied_finest = np.asarray(occupied_finest, dtype=bool)
     low, high = scan_box(occupied_finest)
     inputs = []
@@ -95,9 +95,9 @@ def model_inputs(scan_channels: list[np.ndarray], occupied_finest: np.ndarray, d
         scan = torch.from_numpy(np.asarray(channels, dtype=np.float32))
         shape = scan.shape[-3:]
         occupied = occupied_finest.reshape(shape[0], factor, shape[1], factor, shape[2], factor).any(axis=(1, 3, 5))
-        inputs.append(torch.cat([scan, frame_channels(shape, low // factor, high // factor, d_max),
-                                 column_channels(occupied, low // factor, high // factor, d_max),
-                                 line_channels(occupied, low // factor, high // factor)]))
+        box = low // factor, high // factor
+        inputs.append(torch.cat([scan, frame_channels(shape, *box, d_max), column_channels(occupied, *box, d_max),
+                                 line_channels(occupied, *box)]))
     return inputs
 
 

@@ -112,8 +112,9 @@ def build_layout(planes: list[Plane], points: np.ndarray, covered, voxel_size: f
     # a vertical plane whose inliers are mostly window is still the wall the window sits in
     walls = [p for p in planes if p.kind == "vertical" and p.label in (WALL, WINDOW, FLOOR)]
     missing = [f"no {name} plane" for name, found in (("floor", floors), ("ceiling", ceilings)) if not found]
-    if len([p for p in walls if p.label == WALL]) < 3:
-        missing.append(f"{len([p for p in walls if p.label == WALL])} wall planes (a room needs at least 3)")
+    labeled_wall = sum(p.label == WALL for p in walls)
+    if labeled_wall < 3:
+        missing.append(f"{labeled_wall} wall planes (a room needs at least 3)")
     if missing:
         raise LayoutError("cannot close the room: " + ", ".join(missing))
     low, high = points[:, :2].min(axis=0) - 0.5, points[:, :2].max(axis=0) + 0.5
