@@ -6,6 +6,7 @@ import numpy as np
 from tqdm import tqdm
 
 from dataset_tools.classes import CLASSES, class_colors
+from dataset_tools.dataset_export import read_record
 from dataset_tools.files import write_json, write_text
 from dataset_tools.record_pictures import top_view
 
@@ -31,11 +32,12 @@ def evaluate(data, checkpoint, split: str, out=None, json_path=None, pictures: i
     out = Path(out) if out else None
     for index in tqdm(range(len(dataset)), desc=f"evaluating {split}", unit="room"):
         sample = dataset[index]
-        scan = scan_grid(dataset.folder / dataset.records[index]["path"])
+        folder = dataset.folder / dataset.records[index]["path"]
+        scan = scan_grid(folder)
         predicted = classify(model, scan.density) if kind == "voxelcnn" else complete(model, sample.inputs, budget)[-1][1]
         truth = sample.classes[-1].numpy()
         matrix += confusion(truth, predicted)
-        copied += confusion(truth, (sample.inputs[-1][1] >= 0.5).numpy().astype(np.uint8))
+        copied += confusion(truth, scanned_voxels(folder, len(sample.classes) - 1))
         scanned += confusion(scan.labels, predicted, mask=scan.density > 0)
         if out is not None and index < pictures:
             top_down_comparison(out / f"{sample.record}.png", truth, predicted, sample.record)
@@ -52,6 +54,13 @@ def evaluate(data, checkpoint, split: str, out=None, json_path=None, pictures: i
         write_text(out / "results.md", report(results))
         confusion_picture(out / "confusion.png", matrix)
     return results
+
+
+def scanned_voxels(folder: Path, level: int) -> np.ndarray:
+    """uint8 grid, 1 on the record's scanned voxels at `level`: the surface channel of the
+    export, whatever encoding the network reads (a TSDF input's second channel is known space)."""
+    _, arrays = read_record(folder)
+    return (arrays[f"surface_{level}"] >= 0.5).astype(np.uint8)
 
 
 def report(results: dict) -> str:

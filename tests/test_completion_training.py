@@ -156,6 +156,8 @@ def test_evaluate_writes_table_2_as_json_markdown_and_pictures(dataset, tmp_path
     assert scan["precision"] > 0.9 and 0.2 < scan["recall"] < 1
     assert "| precision | recall | IoU |" in (tmp_path / "eval" / "results.md").read_text()
     assert len(list((tmp_path / "eval").glob("*.png"))) == 3  # confusion matrix and two rooms
+    tsdf = evaluate(dataset, best, "all", encoding="tsdf")  # the scan is the scan, whatever the network reads
+    assert tsdf["scan_completion"] == results["scan_completion"]
 
 
 def test_predict_on_a_raw_point_cloud_and_on_a_record(dataset, tmp_path):
