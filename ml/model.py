@@ -219,5 +219,6 @@ class CompletionNetwork(nn.Module):
             tdf, logits = network(padded, upsampled, teacher, naive)
             tdf, logits = tdf[..., :size[0], :size[1], :size[2]], logits[..., :size[0], :size[1], :size[2]]
             outputs.append((tdf, logits))
-            coarser = torch.cat([tdf, torch.softmax(logits, dim=1)], dim=1)  # trained end to end through all levels
+            if level < len(self.levels) - 1:  # the finest level's prediction conditions no other
+                coarser = torch.cat([tdf, torch.softmax(logits, dim=1)], dim=1)  # trained end to end through all levels
         return outputs
