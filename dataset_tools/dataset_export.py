@@ -188,12 +188,13 @@ def write_dataset_json(out: Path, records: list[dict], settings: ExportSettings)
     })
 
 
-def read_record(folder) -> tuple[dict, dict]:
-    """(metadata, arrays) of a record folder."""
+def read_record(folder, keys=None) -> tuple[dict, dict]:
+    """(metadata, arrays) of a record folder; only the arrays named in `keys` when given (the
+    archive reads each array on demand, so one grid costs one grid's read, not all of them)."""
     folder = Path(folder)
     metadata = json.loads((folder / "record.json").read_text())
     with np.load(folder / "grids.npz", allow_pickle=False) as data:
-        arrays = {key: data[key] for key in data.files}
+        arrays = {key: data[key] for key in (data.files if keys is None else keys)}
     return metadata, arrays
 
 

@@ -59,8 +59,9 @@ def evaluate(data, checkpoint, split: str, out=None, json_path=None, pictures: i
 def scanned_voxels(folder: Path, level: int) -> np.ndarray:
     """uint8 grid, 1 on the record's scanned voxels at `level`: the surface channel of the
     export, whatever encoding the network reads (a TSDF input's second channel is known space)."""
-    _, arrays = read_record(folder)
-    return (arrays[f"surface_{level}"] >= 0.5).astype(np.uint8)
+    key = f"surface_{level}"
+    _, arrays = read_record(folder, [key])
+    return (arrays[key] >= 0.5).astype(np.uint8)
 
 
 def report(results: dict) -> str:

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from dataset_tools.classes import WALL
+from dataset_tools.dataset_export import read_record
 from dataset_tools.ply import read_point_cloud
 from dataset_tools.storeys import Storey, storey_points, storeys
 
@@ -32,8 +33,8 @@ def record_openings(storey: Storey) -> list[dict]:
     for record in storey.records:
         specs = record_specs(record)
         spec = specs[-1]
-        with np.load(record / "grids.npz", allow_pickle=False) as grids:
-            target = grids[f"target_class_{len(specs) - 1}"]
+        key = f"target_class_{len(specs) - 1}"
+        target = read_record(record, [key])[1][key]
         index = np.argwhere(target > 0)
         centres.append(np.asarray(spec.origin) + (index + 0.5) * spec.voxel_size)
         classes.append(target[tuple(index.T)])
