@@ -12,13 +12,13 @@ from dataset_tools.record_pictures import top_view
 
 from . import checkpoints
 from .data import RecordDataset
-from .inference import DEFAULT_BUDGET, complete
+from .inference import DEFAULT_BUDGET, TURNS, complete
 from .metrics import confusion, markdown, segmentation, segmentation_markdown, table_2
 from .voxelcnn_train import classify, scan_grid
 
 
 def evaluate(data, checkpoint, split: str, out=None, json_path=None, pictures: int = 4, encoding: str = "ftdf",
-             budget: int = DEFAULT_BUDGET) -> dict:
+             budget: int = DEFAULT_BUDGET, turns: int = TURNS) -> dict:
     """Every room of the split run whole (tiled when over `budget`), as `predict` runs it, with
     either network (the checkpoint says which). Table 2 on the complete target, and the
     voxel-CNN paper's metrics on the scan's occupied voxels against their majority labels."""
@@ -34,7 +34,7 @@ def evaluate(data, checkpoint, split: str, out=None, json_path=None, pictures: i
         sample = dataset[index]
         folder = dataset.folder / dataset.records[index]["path"]
         scan = scan_grid(folder)
-        predicted = classify(model, scan.density) if kind == "voxelcnn" else complete(model, sample.inputs, budget)[-1][1]
+        predicted = classify(model, scan.density) if kind == "voxelcnn" else complete(model, sample.inputs, budget, turns)[-1][1]
         truth = sample.classes[-1].numpy()
         matrix += confusion(truth, predicted)
         copied += confusion(truth, scanned_voxels(folder, len(sample.classes) - 1))

@@ -7,6 +7,14 @@ shows it there; only its core is kept. Tiles run the whole hierarchy on aligned 
 level. The exact receptive field of the hierarchy (group after group, level after level) spans
 several metres, so tiled results are close to, not bit-identical with, a whole-room pass; tests
 measure the agreement on a real room.
+
+Every run averages the network over the four quarter turns about the vertical axis (the
+rotations training augments with): class probabilities and TDFs of the turned room are turned
+back and averaged. On the default dataset's test split this lifts completion IoU from 0.874
+to 0.877, walls from 0.848 to 0.853 and the class mean from 0.675 to 0.689, for about three
+times the time (docs/model.md; the flips of the eightfold augmentation added nothing more on
+the validation split). The average is also exactly equivariant: a turned room gets the turned
+prediction. `turns=1` is the single pass (the speed benchmark times that one).
 """
 
 import math
@@ -15,8 +23,9 @@ import numpy as np
 import torch
 
 DEFAULT_BUDGET = 2 * 2**30  # bytes of working memory for one room's inference
-BYTES_PER_VOXEL = 600  # peak working memory per finest voxel (measured about 500 B with the default model; bench.unrolled_vs_naive)
+BYTES_PER_VOXEL = 750  # peak working memory per finest voxel (measured with the default model: 590 to 690 B averaging four turns, 460 to 530 B for one)
 MARGIN = 8  # coarsest voxels of context around every tile (1.6 m at 20 cm)
+TURNS = 4  # quarter turns averaged by default
 
 
 class RoomTooLarge(ValueError):
@@ -27,14 +36,18 @@ def needed_bytes(finest_shape) -> int:
     return int(np.prod(finest_shape)) * BYTES_PER_VOXEL
 
 
-def complete(model, inputs: list[torch.Tensor], budget: int = DEFAULT_BUDGET) -> list[tuple[np.ndarray, np.ndarray]]:
-    """inputs : per level (channels, x, y, z), coarse first. Returns per level (TDF (x, y, z)
-    float32, classes (x, y, z) uint8)."""
+def complete(model, inputs: list[torch.Tensor], budget: int = DEFAULT_BUDGET,
+             turns: int = TURNS) -> list[tuple[np.ndarray, np.ndarray]]:
+    """inputs : per level (channels, x, y, z), coarse first; turns : how many quarter turns to
+    average, 1, 2 or 4 (each a group, so the average is equivariant under its turns). Returns
+    per level (TDF (x, y, z) float32, classes (x, y, z) uint8)."""
+    if turns not in (1, 2, 4):
+        raise ValueError(f"turns is 1, 2 or 4 (quarter turns about the vertical axis to average), not {turns}")
     levels = len(inputs)
     coarse = np.array(inputs[0].shape[-3:])
     scale = 2 ** (levels - 1)
     if needed_bytes(inputs[-1].shape[-3:]) <= budget:
-        return _run(model, inputs)
+        return _run(model, inputs, turns)
     # the largest square core whose tile (core plus margins, full height) fits the budget
     per_column = coarse[2] * scale ** 3 * BYTES_PER_VOXEL  # one coarse (x, y) column at full height, finest voxels
     side = math.isqrt(max(0, budget // per_column))
@@ -49,7 +62,7 @@ def complete(model, inputs: list[torch.Tensor], budget: int = DEFAULT_BUDGET) ->
             x1, y1 = min(coarse[0], x0 + core), min(coarse[1], y0 + core)  # the tile's core, coarse voxels
             low = (max(0, x0 - MARGIN), max(0, y0 - MARGIN))
             high = (min(coarse[0], x1 + MARGIN), min(coarse[1], y1 + MARGIN))
-            tile = _run(model, [x[:, low[0] * 2**l:high[0] * 2**l, low[1] * 2**l:high[1] * 2**l] for l, x in enumerate(inputs)])
+            tile = _run(model, [x[:, low[0] * 2**l:high[0] * 2**l, low[1] * 2**l:high[1] * 2**l] for l, x in enumerate(inputs)], turns)
             for level, ((tdf, classes), (tile_tdf, tile_classes)) in enumerate(zip(outputs, tile)):
                 f = 2 ** level
                 keep = (slice(x0 * f, x1 * f), slice(y0 * f, y1 * f))
@@ -58,7 +71,17 @@ def complete(model, inputs: list[torch.Tensor], budget: int = DEFAULT_BUDGET) ->
     return outputs
 
 
-def _run(model, inputs):
+def _run(model, inputs, turns):
+    """The whole hierarchy on `inputs`, averaged over `turns` quarter turns of the (x, y) plane.
+    Each turned pass is added into a turned view of the sums, so nothing is turned back by copying."""
+    sums = [(np.zeros(x.shape[-3:], np.float32), np.zeros((model.config.classes, *x.shape[-3:]), np.float32)) for x in inputs]
     with torch.inference_mode():
-        outputs = model([x[None] for x in inputs])
-    return [(tdf[0, 0].numpy(), model.labels(logits)[0].numpy().astype(np.uint8)) for tdf, logits in outputs]
+        for turn in range(turns):
+            quarter = turn * 4 // turns
+            outputs = model([torch.rot90(x, quarter, dims=(1, 2)).contiguous()[None] for x in inputs])
+            for (tdf_sum, probability_sum), (tdf, logits) in zip(sums, outputs):
+                turned_tdf, turned_probabilities = np.rot90(tdf_sum, quarter, axes=(0, 1)), np.rot90(probability_sum, quarter, axes=(1, 2))
+                turned_tdf += tdf[0, 0].numpy()
+                turned_probabilities += model.probabilities(logits)[0].numpy()
+            del outputs
+    return [(tdf_sum / turns, probability_sum.argmax(axis=0).astype(np.uint8)) for tdf_sum, probability_sum in sums]

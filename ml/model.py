@@ -198,11 +198,15 @@ class CompletionNetwork(nn.Module):
         empty logit restores the unweighted decision (0.92, 0.79, 0.75); nothing is tuned."""
         self.empty_offset.fill_(-math.log(empty_weight))
 
-    def labels(self, logits: torch.Tensor) -> torch.Tensor:
-        """(n, x, y, z) classes from (n, classes, x, y, z) logits, the empty weight undone."""
+    def probabilities(self, logits: torch.Tensor) -> torch.Tensor:
+        """(n, classes, x, y, z) class probabilities from logits, the empty weight undone."""
         shifted = logits.clone()
         shifted[:, 0] += self.empty_offset
-        return shifted.argmax(dim=1)
+        return torch.softmax(shifted, dim=1)
+
+    def labels(self, logits: torch.Tensor) -> torch.Tensor:
+        """(n, x, y, z) classes from (n, classes, x, y, z) logits, the empty weight undone."""
+        return self.probabilities(logits).argmax(dim=1)
 
     def forward(self, scans: list[torch.Tensor], teachers=None, naive=False):
         """scans : per level (n, 10, x_l, y_l, z_l), each level twice the previous one's size.

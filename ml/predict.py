@@ -17,7 +17,7 @@ from dataset_tools.ply import read_point_cloud, write_point_cloud
 from . import checkpoints
 from .data import load_sample, model_inputs
 from .evaluate import top_down_comparison
-from .inference import DEFAULT_BUDGET, complete
+from .inference import DEFAULT_BUDGET, TURNS, complete
 
 
 def read_points(path: Path) -> np.ndarray:
@@ -49,7 +49,7 @@ def record_specs(folder: Path) -> list[GridSpec]:
     return [GridSpec(tuple(l["origin"]), l["voxel_size"], tuple(l["shape"])) for l in json.loads((folder / "record.json").read_text())["levels"]]
 
 
-def predict(source, checkpoint, out, budget: int = DEFAULT_BUDGET) -> dict:
+def predict(source, checkpoint, out, budget: int = DEFAULT_BUDGET, turns: int = TURNS) -> dict:
     source, out = Path(source), Path(out)
     model, _ = checkpoints.load(checkpoint)
     model.eval()
@@ -61,7 +61,7 @@ def predict(source, checkpoint, out, budget: int = DEFAULT_BUDGET) -> dict:
     else:
         inputs, specs = encode_points(read_points(source))
         name = source.stem
-    outputs = complete(model, inputs, budget)
+    outputs = complete(model, inputs, budget, turns)
     arrays = {}
     for level, ((tdf, classes), spec) in enumerate(zip(outputs, specs)):
         arrays[f"class_{level}"] = classes

@@ -11,6 +11,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from dataset_tools.files import write_text
+
 from . import checkpoints
 
 
@@ -40,6 +42,8 @@ def run_training(run: Run, model, make_optimizer, step, validate, progress: bool
         done, best = int(state["step"]), float(state["best_val"])
     rng = run.fresh_rng if done == 0 and run.fresh_rng is not None else np.random.default_rng([run.seed, done])
     log_path = out / "log.csv"
+    if done:
+        _forget_steps_after(log_path, done)
     new_log = not log_path.exists()
     with open(log_path, "a", newline="") as handle:
         log = csv.writer(handle)
@@ -65,6 +69,17 @@ def run_training(run: Run, model, make_optimizer, step, validate, progress: bool
                 plot_curves(log_path, out / "curves.png", run.ylabel)
         bar.close()
     return out / "best.pt"
+
+
+def _forget_steps_after(log_path: Path, done: int) -> None:
+    """Drop the log's rows of steps an interrupted run took after its last checkpoint: the
+    resumed run takes those steps again, and the curves would show them twice."""
+    if not log_path.exists():
+        return
+    rows = log_path.read_text().splitlines(keepends=True)
+    kept = rows[:1] + [row for row in rows[1:] if int(row.split(",", 1)[0]) <= done]
+    if len(kept) < len(rows):
+        write_text(log_path, "".join(kept))
 
 
 def descend(optimizer, loss) -> float:

@@ -121,7 +121,10 @@ def test_a_short_training_run_lowers_the_loss_and_checkpoints_round_trip(dataset
     leads = torch.zeros(1, 9, 3, 1, 1)
     leads[0, 6, :, 0, 0] = torch.tensor([0.5, 1.0, 1.5])  # wall's lead over empty; log(1 / 0.3) = 1.2
     assert model.labels(leads).flatten().tolist() == [0, 0, 6]
-    # resuming continues from the last checkpoint instead of starting over
+    # resuming continues from the last checkpoint instead of starting over, and forgets the
+    # steps an interrupted run logged after that checkpoint (here 41 to 43)
+    with open(tmp_path / "run" / "log.csv", "a") as log:
+        log.writelines(f"{step},1.0,0.1,0.1,,9.0\n" for step in (41, 42, 43))
     train(dataset, tmp_path / "run", replace(config, steps=50), SMALL, progress=False)
     steps = [int(r.split(",")[0]) for r in (tmp_path / "run" / "log.csv").read_text().splitlines()[1:]]
     assert steps == list(range(1, 51))
