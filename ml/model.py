@@ -187,7 +187,7 @@ class CompletionNetwork(nn.Module):
         super().__init__()
         self.config = config = config or ModelConfig()
         self.levels = nn.ModuleList(Level(config, has_coarser=level > 0) for level in range(config.levels))
-        # added to the empty class's logit by `labels`; `calibrate` sets it from the training's weights
+        # added to the empty class's logit by `probabilities`; `calibrate` sets it from the training's weights
         self.register_buffer("empty_offset", torch.zeros(()), persistent=False)
 
     def calibrate(self, empty_weight: float) -> None:
@@ -203,10 +203,6 @@ class CompletionNetwork(nn.Module):
         shifted = logits.clone()
         shifted[:, 0] += self.empty_offset
         return torch.softmax(shifted, dim=1)
-
-    def labels(self, logits: torch.Tensor) -> torch.Tensor:
-        """(n, x, y, z) classes from (n, classes, x, y, z) logits, the empty weight undone."""
-        return self.probabilities(logits).argmax(dim=1)
 
     def forward(self, scans: list[torch.Tensor], teachers=None, naive=False):
         """scans : per level (n, 10, x_l, y_l, z_l), each level twice the previous one's size.

@@ -117,10 +117,10 @@ def test_a_short_training_run_lowers_the_loss_and_checkpoints_round_trip(dataset
     # labels undo the empty class's loss weight (0.3 by default): a voxel is called occupied
     # only where its best class beats empty by log(1 / 0.3), not by the weighted margin
     assert float(model.empty_offset) == pytest.approx(-np.log(config.class_weights[0]))
-    assert torch.equal(model.labels(logits) > 0, logits[:, 1:].max(dim=1).values > logits[:, 0] + np.log(1 / 0.3))
+    assert torch.equal(model.probabilities(logits).argmax(dim=1) > 0, logits[:, 1:].max(dim=1).values > logits[:, 0] + np.log(1 / 0.3))
     leads = torch.zeros(1, 9, 3, 1, 1)
     leads[0, 6, :, 0, 0] = torch.tensor([0.5, 1.0, 1.5])  # wall's lead over empty; log(1 / 0.3) = 1.2
-    assert model.labels(leads).flatten().tolist() == [0, 0, 6]
+    assert model.probabilities(leads).argmax(dim=1).flatten().tolist() == [0, 0, 6]
     # resuming continues from the last checkpoint instead of starting over, and forgets the
     # steps an interrupted run logged after that checkpoint (here 41 to 43)
     with open(tmp_path / "run" / "log.csv", "a") as log:

@@ -102,7 +102,7 @@ def test_averaging_four_turns_is_equivariant_and_one_turn_is_the_single_pass(roo
     assert np.mean(single[-1][1] == turned[-1][1]) < 1  # the average is not any one pass
     with torch.inference_mode():
         tdf, logits = model([x[None] for x in sample.inputs])[-1]
-    assert np.array_equal(complete(model, sample.inputs, turns=1)[-1][1], model.labels(logits)[0].numpy())
+    assert np.array_equal(complete(model, sample.inputs, turns=1)[-1][1], model.probabilities(logits)[0].argmax(dim=0).numpy())
     with pytest.raises(ValueError, match="turns is 1, 2 or 4"):
         complete(model, sample.inputs, turns=3)
 
