@@ -5,7 +5,7 @@ import sys
 
 from .arrangement_train import WALL_SOURCES, ArrangementTrainConfig
 from .checkpoints import DEFAULT_ARRANGEMENT, DEFAULT_CHECKPOINT, DEFAULT_VOXELCNN
-from .inference import DEFAULT_BUDGET, TURNS
+from .inference import DEFAULT_BUDGET, TURN_CHOICES, TURNS
 from .model import ModelConfig
 from .train import TrainConfig, train
 from .voxelcnn import VoxelCNNConfig
@@ -58,8 +58,8 @@ def main(argv=None) -> int:
     evaluation.add_argument("--checkpoint", help="default: the shipped model of --model")
     evaluation.add_argument("--split", choices=["train", "val", "test", "all"], default="test")
     evaluation.add_argument("--json", help="write {completion, class_iou, mean_iou} here")
-    evaluation.add_argument("--turns", type=int, choices=[1, 2, 4], default=TURNS,
-                            help=f"completion: quarter turns averaged per room (default {TURNS}; 1 is four times faster)")
+    evaluation.add_argument("--turns", type=int, choices=TURN_CHOICES, default=TURNS,
+                            help=f"completion: quarter turns averaged per room (default {TURNS}; 1 is about three times faster)")
     evaluation.add_argument("--out", help="folder for results.json, results.md, confusion.png and top-down comparisons")
     evaluation.add_argument("--cache", help="arrangement: folder to keep the storeys' graphs in between runs")
     evaluation.add_argument("--walls", choices=WALL_SOURCES, default="true",
@@ -75,8 +75,8 @@ def main(argv=None) -> int:
     prediction.add_argument("--out", required=True)
     prediction.add_argument("--memory-budget", type=float, default=DEFAULT_BUDGET / 2**20,
                             help=f"MB of working memory; larger rooms run in tiles (default {DEFAULT_BUDGET // 2**20})")
-    prediction.add_argument("--turns", type=int, choices=[1, 2, 4], default=TURNS,
-                            help=f"completion: quarter turns about the vertical axis averaged (default {TURNS}; 1 is four times faster)")
+    prediction.add_argument("--turns", type=int, choices=TURN_CHOICES, default=TURNS,
+                            help=f"completion: quarter turns about the vertical axis averaged (default {TURNS}; 1 is about three times faster)")
     ablation = sub.add_parser("ablate", help="the paper's ablations at a small scale (FTDF/TSDF, pad/crop, augmentation, teacher forcing)")
     ablation.add_argument("--data", required=True)
     ablation.add_argument("--out", required=True)

@@ -26,6 +26,7 @@ DEFAULT_BUDGET = 2 * 2**30  # bytes of working memory for one room's inference
 BYTES_PER_VOXEL = 750  # peak working memory per finest voxel (measured with the default model: 590 to 690 B averaging four turns, 460 to 530 B for one)
 MARGIN = 8  # coarsest voxels of context around every tile (1.6 m at 20 cm)
 TURNS = 4  # quarter turns averaged by default
+TURN_CHOICES = (1, 2, 4)  # the groups of quarter turns, so every average is equivariant under its own
 
 
 class RoomTooLarge(ValueError):
@@ -41,7 +42,7 @@ def complete(model, inputs: list[torch.Tensor], budget: int = DEFAULT_BUDGET,
     """inputs : per level (channels, x, y, z), coarse first; turns : how many quarter turns to
     average, 1, 2 or 4 (each a group, so the average is equivariant under its turns). Returns
     per level (TDF (x, y, z) float32, classes (x, y, z) uint8)."""
-    if turns not in (1, 2, 4):
+    if turns not in TURN_CHOICES:
         raise ValueError(f"turns is 1, 2 or 4 (quarter turns about the vertical axis to average), not {turns}")
     levels = len(inputs)
     coarse = np.array(inputs[0].shape[-3:])
