@@ -60,7 +60,7 @@ def _run_export(source, out, args) -> int:
 
     bar = tqdm(desc="records", unit="record")
     records, warnings = export(source, out, _export_settings(args), jobs=args.jobs, force=args.force,
-                               progress=lambda entry: bar.update(1))
+                               progress=lambda entry: bar.update(1), splits_from=args.splits_from)
     bar.close()
     for warning in warnings:
         print(f"warning: {warning}", file=sys.stderr)
@@ -120,6 +120,9 @@ def _add_export_options(parser) -> None:
     parser.add_argument("--memory-budget", type=float, default=2048, help="MB of grids allowed per record (default 2048)")
     parser.add_argument("--jobs", type=int, default=1, help="processes (default 1; each record also uses 2 threads)")
     parser.add_argument("--force", action="store_true", help="replace an existing dataset in --out")
+    parser.add_argument("--splits-from", metavar="DATASET",
+                        help="houses of this earlier dataset folder keep their split there; the other houses are split "
+                             "among themselves (grow a dataset without moving a trained-on house into test)")
 
 
 def cmd_stats(args) -> int:

@@ -161,22 +161,41 @@ def write_record(folder: Path, arrays, metadata, scan, room: LabeledMesh) -> Pat
     return final
 
 
-def split_houses(house_ids, seed: int = 0) -> dict:
+def split_houses(house_ids, seed: int = 0, keep: dict | None = None) -> dict:
     """train / val / test by house, never by room: 10% test and 10% val (at least one house each
-    from three houses on), the rest train; stable for the same set of houses."""
-    houses = sorted(set(house_ids))
+    from three houses on), the rest train; stable for the same set of houses. Houses named in
+    `keep` (house -> split, from an earlier dataset) keep their split and the others are split
+    among themselves, so a dataset grown from another never moves a house a model trained on
+    into its test split."""
+    keep = keep or {}
+    houses = sorted(set(house_ids) - set(keep))
     order = np.random.default_rng(seed).permutation(len(houses))
     count = len(houses)
     n_test = max(1, round(0.1 * count)) if count >= 3 else 0
     n_val = max(1, round(0.1 * count)) if count >= 3 else 0
-    split = {}
+    split = {house: keep[house] for house in sorted(set(house_ids) & set(keep))}
     for rank, index in enumerate(order):
         split[houses[index]] = "test" if rank < n_test else "val" if rank < n_test + n_val else "train"
     return split
 
 
-def write_dataset_json(out: Path, records: list[dict], settings: ExportSettings) -> None:
-    split = split_houses([r["house_id"] for r in records])
+def read_splits(dataset) -> dict:
+    """house -> split of an existing dataset folder (its dataset.json), checked."""
+    path = Path(dataset) / "dataset.json"
+    try:
+        splits = json.loads(path.read_text())["splits"]
+    except FileNotFoundError:
+        raise ExportError(f"{path}: no such file; --splits-from takes a dataset folder written by export or build") from None
+    except (json.JSONDecodeError, KeyError, TypeError):
+        raise ExportError(f"{path}: not a dataset.json with a 'splits' table; --splits-from takes a dataset folder") from None
+    wrong = sorted(house for house, split in splits.items() if split not in ("train", "val", "test"))
+    if wrong:
+        raise ExportError(f"{path}: house {wrong[0]} has split {splits[wrong[0]]!r}; a split is train, val or test")
+    return splits
+
+
+def write_dataset_json(out: Path, records: list[dict], settings: ExportSettings, keep_splits: dict | None = None) -> None:
+    split = split_houses([r["house_id"] for r in records], keep=keep_splits)
     write_json(out / "dataset.json", {
         "format": DATASET_FORMAT, "toolkit_version": __version__,
         "classes": [{"id": c.id, "name": c.name, "color": list(c.color), "priority": c.priority, "permanent": c.permanent}

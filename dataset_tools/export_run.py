@@ -13,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .dataset_export import ExportError, ExportSettings, build_record, record_id, write_dataset_json, write_record
+from .dataset_export import (ExportError, ExportSettings, build_record, read_splits, record_id, write_dataset_json,
+                             write_record)
 from .export_sources import load_scene, scene_outline, scene_paths
 from .scanner import Scanner
 
@@ -85,9 +86,13 @@ def _run_packed(arguments):
     return run_task(*arguments)
 
 
-def export(source, out, settings: ExportSettings = ExportSettings(), jobs: int = 1, force: bool = False, progress=None):
-    """Export every record of `source` into `out`; returns (records, warnings)."""
+def export(source, out, settings: ExportSettings = ExportSettings(), jobs: int = 1, force: bool = False, progress=None,
+           splits_from=None):
+    """Export every record of `source` into `out`; returns (records, warnings). The houses of
+    the dataset folder `splits_from` keep their splits there (read first: a wrong folder fails
+    before hours of scanning, not after)."""
     out = Path(out)
+    keep_splits = read_splits(splits_from) if splits_from is not None else None
     tasks, warnings = plan(source, out, force)
     done = []
     arguments = [(task, settings if jobs == 1 else _single_threaded(settings), str(out)) for task in tasks]
@@ -100,7 +105,7 @@ def export(source, out, settings: ExportSettings = ExportSettings(), jobs: int =
         for argument in arguments:
             done.append(_run_packed(argument))
             progress and progress(done[-1])
-    write_dataset_json(out, done, settings)
+    write_dataset_json(out, done, settings, keep_splits)
     return done, warnings
 
 

@@ -33,6 +33,8 @@ def main(argv=None) -> int:
                                                              f"arrangement: {plans.learning_rate})")
     command.add_argument("--val-every", type=int, help=f"default {defaults.val_every} (voxelcnn: {baseline.val_every}, "
                                                        f"arrangement: {plans.val_every})")
+    command.add_argument("--init", metavar="CHECKPOINT",
+                         help="completion: start from this checkpoint's weights and widths (fine-tuning), not random ones")
     command.add_argument("--teacher-forcing", action="store_true", help="feed later groups the truth (ablation)")
     command.add_argument("--no-augment", action="store_true")
     command.add_argument("--walls", choices=["both", *WALL_SOURCES], default="both",
@@ -172,6 +174,9 @@ def main(argv=None) -> int:
         return 0
     given = {k: v for k, v in (("steps", args.steps), ("batch_size", args.batch_size), ("learning_rate", args.learning_rate),
                                 ("val_every", args.val_every)) if v is not None}
+    if args.init and args.model != "completion":
+        print(f"error: --init fine-tunes the completion network; the {args.model} trainer starts from random weights", file=sys.stderr)
+        return 2
     if args.model == "arrangement":
         from .arrangement_train import train_arrangement
 
@@ -202,7 +207,7 @@ def main(argv=None) -> int:
     model_config = ModelConfig(scan_channels=args.scan_channels, scan_blocks=args.scan_blocks, group_channels=args.group_channels,
                                prediction_channels=args.prediction_channels, blocks_per_group=args.blocks_per_group)
     try:
-        best = train(args.data, args.out, config, model_config)
+        best = train(args.data, args.out, config, model_config, init=args.init)
     except (ValueError, FileNotFoundError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

@@ -17,6 +17,7 @@ import torch
 
 from dataset_tools.classes import NUM_CLASSES
 
+from .checkpoints import kind_of, load
 from .data import RecordDataset, crop_batch, pad_batch
 from .losses import hierarchy_loss
 from .model import CompletionNetwork, ModelConfig
@@ -67,9 +68,12 @@ def evaluate_loss(model, dataset, config: TrainConfig, weights) -> float:
     return float(np.mean(losses))
 
 
-def train(data, out, config: TrainConfig = TrainConfig(), model_config: ModelConfig = ModelConfig(), progress: bool = True):
+def train(data, out, config: TrainConfig = TrainConfig(), model_config: ModelConfig = ModelConfig(), progress: bool = True,
+          init=None):
     """Train on `data`/train, validate on `data`/val (or train when there is none); returns the
-    path of the best checkpoint."""
+    path of the best checkpoint. `init`: a completion checkpoint whose weights (and widths) a new
+    run starts from instead of random ones, to fine-tune a model on a grown or another dataset
+    with its own schedule, optimizer and best checkpoint; a run that resumes ignores it."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(config.seed)
@@ -79,7 +83,7 @@ def train(data, out, config: TrainConfig = TrainConfig(), model_config: ModelCon
         val_set = RecordDataset(data, "val", config.encoding)
     except ValueError:
         val_set = RecordDataset(data, "train", config.encoding)
-    model = CompletionNetwork(model_config)
+    model = CompletionNetwork(model_config) if init is None else _initial_weights(init)
     weights = torch.tensor(config.class_weights, dtype=torch.float32)
 
     def make_optimizer(network):
@@ -94,5 +98,13 @@ def train(data, out, config: TrainConfig = TrainConfig(), model_config: ModelCon
         return descend(optimizer, loss), float(l1), float(ce)
 
     run = Run(out, config.steps, config.val_every, config.seed, "training", ("train_loss", "train_l1", "train_ce"),
-              "loss (L1 + cross-entropy, all levels)", {"train_config": asdict(config)}, fresh_rng=rng)
+              "loss (L1 + cross-entropy, all levels)",
+              {"train_config": asdict(config), **({"initialized_from": str(init)} if init is not None else {})}, fresh_rng=rng)
     return run_training(run, model, make_optimizer, step, lambda network: evaluate_loss(network, val_set, config, weights), progress)
+
+
+def _initial_weights(checkpoint) -> CompletionNetwork:
+    model, _ = load(checkpoint)
+    if kind_of(model) != "completion":
+        raise ValueError(f"{checkpoint} holds the {kind_of(model)} network; --init takes a completion network's checkpoint")
+    return model

@@ -130,6 +130,23 @@ def test_a_short_training_run_lowers_the_loss_and_checkpoints_round_trip(dataset
     assert steps == list(range(1, 51))
 
 
+def test_fine_tuning_starts_a_new_run_from_the_given_weights(dataset, tmp_path):
+    """`init`: the weights and widths come from the checkpoint, the schedule, optimizer, log and
+    best checkpoint are the new run's own. With a learning rate of 0 the weights stay exactly
+    the given ones, so the new run's first validation loss is the given model's."""
+    first = train(dataset, tmp_path / "first", TrainConfig(steps=4, batch_size=2, val_every=4, augment=False), SMALL, progress=False)
+    given, given_state = checkpoints.load(first)
+    tuned_path = train(dataset, tmp_path / "tuned", TrainConfig(steps=2, batch_size=2, val_every=2, learning_rate=0.0),
+                       ModelConfig(), progress=False, init=first)
+    tuned, state = checkpoints.load(tuned_path)
+    assert state["config"] == SMALL.to_dict() and state["step"] == 2 and state["initialized_from"] == str(first)
+    assert all(torch.equal(a, b) for a, b in zip(given.state_dict().values(), tuned.state_dict().values()))
+    rows = [r.split(",") for r in (tmp_path / "tuned" / "log.csv").read_text().splitlines()[1:]]
+    assert [r[0] for r in rows] == ["1", "2"] and float(rows[1][4]) == pytest.approx(given_state["best_val"], rel=1e-5)
+    with pytest.raises(FileNotFoundError, match="no such checkpoint"):
+        train(dataset, tmp_path / "missing", TrainConfig(steps=1), SMALL, progress=False, init=tmp_path / "none.pt")
+
+
 def test_teacher_forcing_and_crops_train_too(dataset, tmp_path):
     config = TrainConfig(steps=3, batch_size=2, val_every=3, teacher_forcing=True, preparation="crop", crop_metres=1.6)
     assert train(dataset, tmp_path / "forced", config, SMALL, progress=False).exists()

@@ -1,6 +1,7 @@
 """The training records: encodings against hand-computed grids, alignment, splits, resume, bad input."""
 
 import json
+import shutil
 from dataclasses import replace
 
 import numpy as np
@@ -170,6 +171,32 @@ def test_split_by_house_never_by_room(dataset):
     split = split_houses([f"h{i}" for i in range(50)])
     assert list(split.values()).count("test") == 5 and list(split.values()).count("val") == 5
     assert split == split_houses([f"h{i}" for i in reversed(range(50))])
+
+
+def test_a_grown_dataset_keeps_the_splits_of_the_earlier_one(dataset, houses, tmp_path):
+    """--splits-from: the earlier dataset's houses keep their split, the new ones are split among
+    themselves by the usual rule, so no house a model trained on lands in the test split."""
+    first = split_houses([f"h{i}" for i in range(30)])
+    grown = split_houses([f"h{i}" for i in range(60)], keep=first)
+    assert {house: grown[house] for house in first} == first
+    assert {f"h{i}": grown[f"h{i}"] for i in range(30, 60)} == split_houses([f"h{i}" for i in range(30, 60)])
+    assert list(grown.values()).count("test") == 6 and list(grown.values()).count("val") == 6
+    out, records = dataset
+    earlier = tmp_path / "earlier"
+    earlier.mkdir()
+    splits = {"house_0000": "train", "house_0001": "test"}  # not what the rule gives these three houses
+    (earlier / "dataset.json").write_text(json.dumps({"splits": splits}))
+    again = tmp_path / "again"
+    shutil.copytree(out / "records", again / "records")  # the records are done: the export only writes dataset.json
+    export(houses, again, FAST, splits_from=earlier)
+    data = json.loads((again / "dataset.json").read_text())
+    assert data["splits"] == {**splits, "house_0002": "train"}  # one new house alone: train
+    assert all(r["split"] == data["splits"][r["house_id"]] for r in data["records"])
+    (earlier / "dataset.json").write_text(json.dumps({"splits": {"house_0000": "holdout"}}))
+    for folder, message in ((tmp_path / "nowhere", "no such file"), (earlier, "has split 'holdout'; a split is train, val or test")):
+        with pytest.raises(ExportError, match=message):
+            export(houses, tmp_path / "never", FAST, splits_from=folder)
+        assert not (tmp_path / "never").exists()  # refused before anything is scanned or written
 
 
 def test_interrupted_export_resumes_and_never_overwrites(houses, tmp_path):
