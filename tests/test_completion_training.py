@@ -1,5 +1,7 @@
 """Training the completion network on real records: masking, augmentation, loss going down, checkpoints."""
 
+import subprocess
+import sys
 from dataclasses import replace
 
 import numpy as np
@@ -145,6 +147,12 @@ def test_fine_tuning_starts_a_new_run_from_the_given_weights(dataset, tmp_path):
     assert [r[0] for r in rows] == ["1", "2"] and float(rows[1][4]) == pytest.approx(given_state["best_val"], rel=1e-5)
     with pytest.raises(FileNotFoundError, match="no such checkpoint"):
         train(dataset, tmp_path / "missing", TrainConfig(steps=1), SMALL, progress=False, init=tmp_path / "none.pt")
+    command = [sys.executable, "-m", "ml", "train", "--data", str(dataset), "--init", str(first), "--steps", "1", "--val-every", "1"]
+    done = subprocess.run([*command, "--out", str(tmp_path / "cli")], capture_output=True, text=True)
+    assert done.returncode == 0 and "best checkpoint:" in done.stdout, done.stderr
+    assert checkpoints.load(tmp_path / "cli" / "best.pt")[1]["config"] == SMALL.to_dict()  # the widths came with the weights
+    refused = subprocess.run([*command, "--out", str(tmp_path / "cnn"), "--model", "voxelcnn"], capture_output=True, text=True)
+    assert refused.returncode == 2 and "--init fine-tunes the completion network" in refused.stderr
 
 
 def test_teacher_forcing_and_crops_train_too(dataset, tmp_path):
