@@ -102,6 +102,10 @@ def cmd_build(args) -> int:
     if (out / "dataset.json").exists() and not args.force:
         print(f"error: {out} already holds a dataset; choose another --out or pass --force", file=sys.stderr)
         return 2
+    if args.splits_from is not None:
+        from .dataset_export import read_splits
+
+        read_splits(args.splits_from)  # a wrong folder fails now, not after the houses are generated
     if not (houses.exists() and len(list(houses.glob("*/house.json"))) == args.houses):
         generate = argparse.Namespace(out=str(houses), force=True, houses=args.houses, seed=args.seed, trajectories=args.trajectories,
                                       poses=args.poses, coverage=args.coverage, jobs=args.jobs, no_pictures=args.no_pictures)

@@ -276,5 +276,6 @@ def test_cli_export_build_and_inspect(tmp_path):
     assert shown.returncode == 0 and "level 2: 10 cm" in shown.stdout and "wrote 3 PNG slices" in shown.stdout
     assert len(list((tmp_path / "pictures").glob("*.png"))) == 3
     assert "records from 1 houses" in run("inspect", tmp_path / "ds").stdout
-    grown = run("export", tmp_path / "ds" / "houses", "--out", tmp_path / "grown", "--splits-from", tmp_path / "nowhere")
-    assert grown.returncode == 2 and "--splits-from takes a dataset folder" in grown.stderr and not (tmp_path / "grown").exists()
+    for command in ("export", tmp_path / "ds" / "houses"), ("build", "--houses", 1):
+        grown = run(*command, "--out", tmp_path / "grown", "--splits-from", tmp_path / "nowhere")
+        assert grown.returncode == 2 and "--splits-from takes a dataset folder" in grown.stderr and not (tmp_path / "grown").exists()
