@@ -47,10 +47,10 @@ def test_the_default_model_completes_a_house_it_never_saw(room):
     matrix = sum(confusion(dataset[i].classes[-1].numpy(), complete(model, dataset[i].inputs)[-1][1]) for i in range(len(dataset)))
     results = table_2(matrix)
     seen = sum(int(((dataset[i].inputs[-1][1] >= 0.5) & (dataset[i].classes[-1] > 0)).sum()) for i in range(len(dataset)))
-    # measured on this house: completion IoU 0.886, floor 0.911, ceiling 0.949, wall 0.900, mean
-    # 0.728 (the 0.9 for completion is not reached yet: docs/results.md)
+    # measured on this house: completion IoU 0.887, floor 0.911, ceiling 0.949, wall 0.908, mean
+    # 0.740 (the 0.9 for completion is not reached yet: docs/results.md)
     assert results["completion"]["iou"] >= 0.80, results
-    assert matrix[1:, 1:].sum() > 1.10 * seen  # finds 1.168 x the true voxels the scan shows (the scan: 82%)
+    assert matrix[1:, 1:].sum() > 1.10 * seen  # finds 1.171 x the true voxels the scan shows (the scan: 82%)
     for name in ("floor", "ceiling", "wall"):
         assert results["class_iou"][name] >= 0.78, results
     assert results["mean_iou"] >= 0.55, results
@@ -80,7 +80,7 @@ def test_tiles_agree_with_the_whole_room(room):
         assert classes_a.shape == classes_b.shape
         assert np.mean(classes_a == classes_b) >= least
     occupied = (whole[-1][1] > 0) | (tiled[-1][1] > 0)
-    assert np.mean(whole[-1][1][occupied] == tiled[-1][1][occupied]) >= 0.95  # measured 99.4%
+    assert np.mean(whole[-1][1][occupied] == tiled[-1][1][occupied]) >= 0.95  # measured 99.5%
     with pytest.raises(RoomTooLarge, match=r"needs \d+ MB for its smallest tile, over the 1 MB budget; raise --memory-budget"):
         complete(model, sample.inputs, 2**20)
 
