@@ -167,13 +167,13 @@ def split_houses(house_ids, seed: int = 0, keep: dict | None = None) -> dict:
     `keep` (house -> split, from an earlier dataset) keep their split and the others are split
     among themselves, so a dataset grown from another never moves a house a model trained on
     into its test split."""
-    keep = keep or {}
-    houses = sorted(set(house_ids) - set(keep))
+    keep, every = keep or {}, set(house_ids)
+    houses = sorted(every - set(keep))
     order = np.random.default_rng(seed).permutation(len(houses))
     count = len(houses)
     n_test = max(1, round(0.1 * count)) if count >= 3 else 0
     n_val = max(1, round(0.1 * count)) if count >= 3 else 0
-    split = {house: keep[house] for house in sorted(set(house_ids) & set(keep))}
+    split = {house: keep[house] for house in sorted(every & set(keep))}
     for rank, index in enumerate(order):
         split[houses[index]] = "test" if rank < n_test else "val" if rank < n_test + n_val else "train"
     return split

@@ -12,9 +12,9 @@ Every run averages the network over the four quarter turns about the vertical ax
 rotations training augments with): class probabilities and TDFs of the turned room are turned
 back and averaged. On the default dataset's test split this lifts completion IoU from 0.880
 to 0.884, walls from 0.856 to 0.864 and the class mean from 0.698 to 0.715 (the shipped
-model), for about three times the time (docs/model.md; the flips of the eightfold augmentation added nothing more on
-the validation split). The average is also exactly equivariant: a turned room gets the turned
-prediction. `turns=1` is the single pass (the speed benchmark times that one).
+model), for about three times the time (docs/model.md; the flips of the eightfold
+augmentation added nothing more on the validation split). The average is also exactly
+equivariant: a turned room gets the turned prediction. `turns=1` is the single pass (the speed benchmark times that one).
 """
 
 import math
