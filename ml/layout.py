@@ -21,7 +21,7 @@ from .planes import Plane, dominant_direction
 
 COVERED = 0.5  # share of a cell's area the scan's floor/ceiling points must cover to keep it
 MIN_HEIGHT = 0.1  # m between a cell's floor and ceiling; lower cells are not room
-WALL_PARTS = 0.3  # share of an edge lined with wall points that parts the cells on its two sides
+WALL_PARTS = 0.5  # share of an edge lined with points of walls along it that parts the cells on its two sides
 
 
 class LayoutError(ValueError):
@@ -167,9 +167,10 @@ def _room_behind_walls(kept, xy, walls, points, voxel_size):
     """The largest group of kept cells not parted by walls. A room's grid is its bounding box,
     and a network that sees the next room through a doorway calls its floor floor too: the L's
     missing corner looks like room. Cells whose shared edge is at least WALL_PARTS lined with
-    wall points are apart; the scanned room is the biggest part of its own box."""
-    wall_xy = np.concatenate([points[p.inliers, :2] for p in walls]) if walls else np.zeros((0, 2))
-    tree = cKDTree(wall_xy) if len(wall_xy) else None
+    points of a wall running along that edge are apart; the scanned room is the biggest part of
+    its own box. Only walls along the edge count: a short edge (a small wall piece's line cuts
+    the room into narrow cells) is otherwise "lined" by the walls it ends at."""
+    trees = [cKDTree(points[p.inliers, :2]) for p in walls]
     owner = {}
     for k, (cell, _, _) in enumerate(kept):
         for edge in _edges(cell):
@@ -180,9 +181,14 @@ def _room_behind_walls(kept, xy, walls, points, voxel_size):
         if other is None or other < k:
             continue
         length = np.linalg.norm(xy[w] - xy[v])
+        direction, middle = (xy[w] - xy[v]) / length, (xy[v] + xy[w]) / 2
         samples = xy[v] + np.linspace(0, 1, max(2, int(length / voxel_size)))[:, None] * (xy[w] - xy[v])
-        lined = 0.0 if tree is None else np.mean(np.isfinite(tree.query(samples, distance_upper_bound=1.5 * voxel_size)[0]))
-        if lined < WALL_PARTS:
+        lined = np.zeros(len(samples), dtype=bool)
+        for plane, tree in zip(walls, trees):
+            normal = plane.normal[:2]  # unit: vertical planes are snapped
+            if abs(normal @ direction) < 0.05 and abs(normal @ middle - plane.offset) < 1.5 * voxel_size:
+                lined |= np.isfinite(tree.query(samples, distance_upper_bound=1.5 * voxel_size)[0])
+        if lined.mean() < WALL_PARTS:
             joined.append((k, other))
     part = _components(len(kept), joined)
     area = np.bincount(part, weights=[_area(xy[cell]) for cell, _, _ in kept])

@@ -135,6 +135,36 @@ def test_a_plane_labeled_window_bounds_the_room_like_a_wall():
     assert abs(result.layout.footprint_area - 14.0) < 0.02 * 14
 
 
+def walled(outline, height=2.5, pieces=()) -> LabeledMesh:
+    """A room of `outline` (counter-clockwise (x, y)) with walls all round, plus wall `pieces`,
+    each an (x0, y0, x1, y1, z0, z1) quad."""
+    polygons = [[(x, y, 0) for x, y in outline], [(x, y, height) for x, y in outline[::-1]]]
+    for (x0, y0), (x1, y1) in zip(outline, outline[1:] + outline[:1]):
+        polygons.append([(x0, y0, 0), (x1, y1, 0), (x1, y1, height), (x0, y0, height)])
+    polygons += [[(x0, y0, z0), (x1, y1, z0), (x1, y1, z1), (x0, y0, z1)] for x0, y0, x1, y1, z0, z1 in pieces]
+    return polygons_mesh(polygons, [FLOOR, CEILING] + [WALL] * (len(outline) + len(pieces)))
+
+
+def test_the_next_room_seen_through_a_doorway_is_not_the_room():
+    """The L's missing corner is floor and ceiling too (the next room, through a 0.9 m door in
+    the wall at y = 2): walls part it from the L, so the layout is the L alone."""
+    door_wall = [(5, 2, 3.9, 2, 0, 2.5), (3.9, 2, 3.0, 2, 2.1, 2.5), (3.0, 2, 2, 2, 0, 2.5), (2, 2, 2, 4, 0, 2.5)]
+    room = walled([(0, 0), (5, 0), (5, 4), (0, 4)], pieces=door_wall)
+    result = extract(*voxel_centres(room), VOXEL)
+    assert result.layout is not None and watertight(result.layout), result.problem
+    assert abs(result.layout.footprint_area - 14.0) < 0.02 * 14, "the L, without the 6 m2 beyond its walls"
+
+
+def test_a_small_wall_piece_does_not_cut_the_room():
+    """A 0.3 m wall piece at y = 1.4 (a jamb, a closet's side) across a 1.2 m corridor: its line
+    cuts the corridor into two cells, and the walls its edge ends at must not count as lining
+    it (before, they did, and only the larger half was built: 1.92 of 3.6 m2)."""
+    room = walled([(0, 0), (1.2, 0), (1.2, 3), (0, 3)], pieces=[(0, 1.4, 0.3, 1.4, 0, 2.5)])
+    result = extract(*voxel_centres(room), VOXEL)
+    assert any(abs(p.normal[1]) > 0.99 and abs(abs(p.offset) - 1.4) < VOXEL for p in result.planes), "the piece is a plane"
+    assert result.layout is not None and watertight(result.layout), result.problem
+    assert abs(result.layout.footprint_area - 3.6) < 0.02 * 3.6
+
 def test_majority_label():
     labels = np.array([WALL] * 7 + [WINDOW] * 3 + [OBJECT] * 2)
     plane = Plane(np.array([1.0, 0, 0]), 0.0, np.arange(10))
