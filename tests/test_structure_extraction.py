@@ -136,8 +136,8 @@ def test_a_plane_labeled_window_bounds_the_room_like_a_wall():
 
 
 def walled(outline, height=2.5, pieces=()) -> LabeledMesh:
-    """A room of `outline` (counter-clockwise (x, y)) with walls all round, plus wall `pieces`,
-    each an (x0, y0, x1, y1, z0, z1) quad."""
+    """A room of convex `outline` (counter-clockwise (x, y); its floor and ceiling are fans)
+    with walls all round, plus wall `pieces`, each an (x0, y0, x1, y1, z0, z1) quad."""
     polygons = [[(x, y, 0) for x, y in outline], [(x, y, height) for x, y in outline[::-1]]]
     for (x0, y0), (x1, y1) in zip(outline, outline[1:] + outline[:1]):
         polygons.append([(x0, y0, 0), (x1, y1, 0), (x1, y1, height), (x0, y0, height)])
