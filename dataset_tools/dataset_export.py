@@ -168,12 +168,13 @@ def split_houses(house_ids, seed: int = 0, keep: dict | None = None) -> dict:
     among themselves, so a dataset grown from another never moves a house a model trained on
     into its test split."""
     keep, every = keep or {}, set(house_ids)
-    houses = sorted(every - set(keep))
+    kept = every & keep.keys()
+    houses = sorted(every - kept)
     order = np.random.default_rng(seed).permutation(len(houses))
     count = len(houses)
     n_test = max(1, round(0.1 * count)) if count >= 3 else 0
     n_val = max(1, round(0.1 * count)) if count >= 3 else 0
-    split = {house: keep[house] for house in sorted(every & set(keep))}
+    split = {house: keep[house] for house in sorted(kept)}
     for rank, index in enumerate(order):
         split[houses[index]] = "test" if rank < n_test else "val" if rank < n_test + n_val else "train"
     return split
