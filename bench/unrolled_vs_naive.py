@@ -1,6 +1,7 @@
 """Inference of a 7 x 5 x 3 m room, all three levels (20/10/5 cm), with the unrolled schedule
 and the naive one (issue 5: at least 5 x faster, the unrolled one under 30 s on 2 CPU cores),
-then one training step's time and peak memory on the same room.
+then one training step's time and peak memory on the same room, all with the shipped default
+model (its architecture and weights; the scans are random, which the timing does not depend on).
 
 The two schedules are timed side by side in one process, turn about, the best of 7 runs each:
 the shared 2 cores change speed by a third over seconds, and alternating lets both see the same
@@ -16,7 +17,8 @@ import time
 
 import torch
 
-from ml.model import INPUT_CHANNELS, CompletionNetwork, ModelConfig
+from ml.checkpoints import DEFAULT_CHECKPOINT, load
+from ml.model import INPUT_CHANNELS
 
 SIZES = [(35, 25, 15), (70, 50, 30), (140, 100, 60)]  # 7 x 5 x 3 m at 20, 10 and 5 cm
 SCHEDULES = ("unrolled", "naive")
@@ -29,7 +31,7 @@ def _peak_mb() -> float:
 def _setup():
     torch.manual_seed(0)
     torch.set_num_threads(2)
-    network = CompletionNetwork(ModelConfig())
+    network = load(DEFAULT_CHECKPOINT)[0]
     scans = [torch.rand(1, INPUT_CHANNELS, *size) for size in SIZES]
     return network, scans
 
@@ -89,7 +91,7 @@ def main() -> None:
     seconds = fresh(time_schedules, 7)
     memory = {schedule: fresh(inference_memory, schedule) for schedule in SCHEDULES}
     step_seconds, step_memory = fresh(train_step, 2)
-    network = CompletionNetwork(ModelConfig())
+    network = load(DEFAULT_CHECKPOINT)[0]
     voxels = SIZES[-1][0] * SIZES[-1][1] * SIZES[-1][2]
     print(f"7 x 5 x 3 m room, levels {SIZES}, {sum(p.numel() for p in network.parameters())} parameters, 2 threads")
     rows = [(schedule, seconds[schedule], memory[schedule]) for schedule in SCHEDULES] + [("train step", step_seconds, step_memory)]

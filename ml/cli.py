@@ -54,6 +54,9 @@ def main(argv=None) -> int:
     for name in ("scan_channels", "scan_blocks", "group_channels", "prediction_channels", "blocks_per_group"):
         command.add_argument(f"--{name.replace('_', '-')}", type=int, default=getattr(widths, name),
                              help=f"network width (default {getattr(widths, name)}; docs/model.md)")
+    command.add_argument("--dilated-blocks", type=int, default=widths.dilated_blocks,
+                         help=f"scan encoder blocks with dilated convs, for context across the room (default {widths.dilated_blocks}); "
+                              "with --init, the blocks the checkpoint lacks are added, starting as identity (docs/model.md)")
     evaluation = sub.add_parser("evaluate", help="Table 2 metrics of a checkpoint on a dataset split (arrangement: floor-plan metrics)")
     evaluation.add_argument("--model", choices=MODELS, help="which network (default: the checkpoint's own kind, else completion)")
     evaluation.add_argument("--data", required=True)
@@ -205,7 +208,8 @@ def main(argv=None) -> int:
                          preparation="crop" if args.crop else "pad", encoding=args.encoding, seed=args.seed,
                          class_weights=args.class_weights, tdf_weight=args.tdf_weight)
     model_config = ModelConfig(scan_channels=args.scan_channels, scan_blocks=args.scan_blocks, group_channels=args.group_channels,
-                               prediction_channels=args.prediction_channels, blocks_per_group=args.blocks_per_group)
+                               prediction_channels=args.prediction_channels, blocks_per_group=args.blocks_per_group,
+                               dilated_blocks=args.dilated_blocks)
     try:
         best = train(args.data, args.out, config, model_config, init=args.init)
     except (ValueError, FileNotFoundError) as error:

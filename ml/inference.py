@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 DEFAULT_BUDGET = 2 * 2**30  # bytes of working memory for one room's inference
-BYTES_PER_VOXEL = 750  # peak working memory per finest voxel (measured with the default model: 590 to 690 B averaging four turns, 460 to 530 B for one)
+BYTES_PER_VOXEL = 750  # peak working memory per finest voxel (measured with the default model: 590 to 711 B averaging four turns, 460 to 547 B for one)
 MARGIN = 8  # coarsest voxels of context around every tile (1.6 m at 20 cm)
 TURNS = 4  # quarter turns averaged by default
 TURN_CHOICES = (1, 2, 4)  # the groups of quarter turns, so every average is equivariant under its own

@@ -25,6 +25,7 @@ class ModelConfig:
     classes: int = 9  # the class table, 0 = empty
     scan_channels: int = 64  # per-level scan encoder output width (4c of its blocks; paper Figure 5: 32 and 64)
     scan_blocks: int = 4  # the scan encoder is shared by all 8 groups, so capacity goes here
+    dilated_blocks: int = 0  # more scan encoder blocks, their 3x3x3 convs dilated 2, 4, 8...: context across the room
     group_channels: int = 4  # c of the group subnetwork's blocks (4c out); they run 8 times per level
     prediction_channels: int = 8  # features of one group's prediction
     blocks_per_group: int = 1
@@ -50,16 +51,16 @@ class Pointwise(nn.Conv3d):
 
 
 class Cubic(nn.Conv3d):
-    """A 3x3x3 convolution (zero padding 1) that calls oneDNN directly on the CPU: for the group
-    heads' few channels PyTorch's dispatcher picks its slow im2col path, 7 x slower for the
-    same result (measured on 4 channels at 70 x 50 x 30)."""
+    """A 3x3x3 convolution (zero padding as wide as its dilation, so sizes stay) that calls
+    oneDNN directly on the CPU: for the group heads' few channels PyTorch's dispatcher picks its
+    slow im2col path, 7 x slower for the same result (measured on 4 channels at 70 x 50 x 30)."""
 
-    def __init__(self, inputs: int, outputs: int):
-        super().__init__(inputs, outputs, 3, padding=1)
+    def __init__(self, inputs: int, outputs: int, dilation: int = 1):
+        super().__init__(inputs, outputs, 3, padding=dilation, dilation=dilation)
 
     def forward(self, x):
         if x.device.type == "cpu" and x.dtype == torch.float32 and torch.backends.mkldnn.is_available():
-            return torch.mkldnn_convolution(x, self.weight, self.bias, [1, 1, 1], [1, 1, 1], [1, 1, 1], 1)
+            return torch.mkldnn_convolution(x, self.weight, self.bias, list(self.padding), [1, 1, 1], list(self.dilation), 1)
         return super().forward(x)
 
 
@@ -67,11 +68,11 @@ class Block(nn.Module):
     """ScanComplete's building block: 1x1x1 conv, 3x3x3 conv, 1x1x1 conv to 4c channels, with a
     1x1x1 shortcut when the channel counts differ."""
 
-    def __init__(self, inputs: int, channels: int):
+    def __init__(self, inputs: int, channels: int, dilation: int = 1):
         super().__init__()
         self.body = nn.Sequential(
             Pointwise(inputs, channels), nn.ReLU(inplace=True),
-            Cubic(channels, channels), nn.ReLU(inplace=True),
+            Cubic(channels, channels, dilation), nn.ReLU(inplace=True),
             Pointwise(channels, 4 * channels),
         )
         self.shortcut = nn.Identity() if inputs == 4 * channels else Pointwise(inputs, 4 * channels)
@@ -113,7 +114,9 @@ class Level(nn.Module):
         self.config = config
         prediction_inputs = 1 + config.classes  # TDF and class probabilities
         self.scan = nn.Sequential(Block(GROUPS * INPUT_CHANNELS, config.scan_channels // 4),
-                                  *[Block(config.scan_channels, config.scan_channels // 4) for _ in range(config.scan_blocks - 1)])
+                                  *[Block(config.scan_channels, config.scan_channels // 4) for _ in range(config.scan_blocks - 1)],
+                                  *[Block(config.scan_channels, config.scan_channels // 4, 2 ** (b + 1))
+                                    for b in range(config.dilated_blocks)])
         self.coarser = Block(GROUPS * prediction_inputs, config.scan_channels // 4) if has_coarser else None
         # groups 0..6 are seen by later groups; group 7's prediction feeds none
         self.predictions = nn.ModuleList(Pointwise(prediction_inputs, config.prediction_channels) for _ in range(GROUPS - 1))

@@ -9,7 +9,7 @@ interrupted run resumes from `last.pt`; `log.csv` and `curves.png` follow the ru
 """
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -73,7 +73,8 @@ def train(data, out, config: TrainConfig = TrainConfig(), model_config: ModelCon
     """Train on `data`/train, validate on `data`/val (or train when there is none); returns the
     path of the best checkpoint. `init`: a completion checkpoint whose weights (and widths) a new
     run starts from instead of random ones, to fine-tune a model on a grown or another dataset
-    with its own schedule, optimizer and best checkpoint; a run that resumes ignores it."""
+    with its own schedule, optimizer and best checkpoint; a run that resumes ignores it. Of
+    `model_config` a run from `init` takes only `dilated_blocks`, to grow the network."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(config.seed)
@@ -83,7 +84,7 @@ def train(data, out, config: TrainConfig = TrainConfig(), model_config: ModelCon
         val_set = RecordDataset(data, "val", config.encoding)
     except ValueError:
         val_set = RecordDataset(data, "train", config.encoding)
-    model = CompletionNetwork(model_config) if init is None else _initial_weights(init)
+    model = CompletionNetwork(model_config) if init is None else _initial_weights(init, model_config.dilated_blocks)
     weights = torch.tensor(config.class_weights, dtype=torch.float32)
 
     def make_optimizer(network):
@@ -103,8 +104,24 @@ def train(data, out, config: TrainConfig = TrainConfig(), model_config: ModelCon
     return run_training(run, model, make_optimizer, step, lambda network: evaluate_loss(network, val_set, config, weights), progress)
 
 
-def _initial_weights(checkpoint) -> CompletionNetwork:
+def _initial_weights(checkpoint, dilated_blocks: int) -> CompletionNetwork:
+    """The checkpoint's network, grown by the dilated blocks it lacks. A new block's last conv
+    starts at zero, so the block passes its input through and the grown network computes what
+    the checkpoint's did: fine-tuning widens the context without unlearning the rest."""
     model, _ = load(checkpoint)
     if kind_of(model) != "completion":
         raise ValueError(f"{checkpoint} holds the {kind_of(model)} network; --init takes a completion network's checkpoint")
-    return model
+    had = model.config.dilated_blocks
+    if dilated_blocks <= had:
+        return model
+    grown = CompletionNetwork(replace(model.config, dilated_blocks=dilated_blocks))
+    new = [level.scan[len(level.scan) - dilated_blocks + had:] for level in grown.levels]
+    with torch.no_grad():
+        for blocks in new:
+            for block in blocks:
+                block.body[-1].weight.zero_()
+                block.body[-1].bias.zero_()
+    missing, unexpected = grown.load_state_dict(model.state_dict(), strict=False)
+    fresh = {name for name, _ in grown.named_parameters() if name not in model.state_dict()}
+    assert not unexpected and set(missing) == fresh, (missing, unexpected)
+    return grown

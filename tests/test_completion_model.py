@@ -1,5 +1,6 @@
 """The completion network's structure: voxel groups, and the unrolled schedule matching the naive one."""
 
+import pytest
 import torch
 
 from ml.groups import assemble, pad_to_even, space_to_groups, split
@@ -27,9 +28,10 @@ def test_eight_groups_tile_the_grid_exactly_for_odd_sizes_too():
         assert (torch.diff(index, dim=axis) != 0).all()
 
 
-def test_unrolled_and_naive_schedules_give_identical_outputs():
+@pytest.mark.parametrize("dilated_blocks", [0, 3])
+def test_unrolled_and_naive_schedules_give_identical_outputs(dilated_blocks):
     torch.manual_seed(0)
-    network = CompletionNetwork(ModelConfig(levels=3)).eval()
+    network = CompletionNetwork(ModelConfig(levels=3, dilated_blocks=dilated_blocks)).eval()
     scans = [torch.randn(2, INPUT_CHANNELS, 5, 4, 3), torch.randn(2, INPUT_CHANNELS, 10, 8, 6), torch.randn(2, INPUT_CHANNELS, 20, 16, 12)]
     with torch.no_grad():
         unrolled = network(scans)

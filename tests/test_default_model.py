@@ -4,6 +4,7 @@ inference under a small memory budget agrees with the whole-room pass."""
 
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -35,9 +36,10 @@ def test_the_shipped_checkpoint_is_small_and_loads_with_weights_only():
     path = checkpoints.DEFAULT_CHECKPOINT
     assert path.stat().st_size <= 20 * 2**20
     state = torch.load(path, map_location="cpu", weights_only=True)
-    assert state["config"] == ModelConfig().to_dict() and [c["name"] for c in state["classes"]][1] == "floor"
+    shipped = replace(ModelConfig(), dilated_blocks=3)  # the defaults, grown by the recipe's last run (docs/results.md)
+    assert state["config"] == shipped.to_dict() and [c["name"] for c in state["classes"]][1] == "floor"
     model, _ = checkpoints.load(path)
-    assert sum(p.numel() for p in model.parameters()) == sum(p.numel() for p in type(model)(ModelConfig()).parameters())
+    assert sum(p.numel() for p in model.parameters()) == sum(p.numel() for p in type(model)(shipped).parameters())
 
 
 def test_the_default_model_completes_a_house_it_never_saw(room):
@@ -47,10 +49,10 @@ def test_the_default_model_completes_a_house_it_never_saw(room):
     matrix = sum(confusion(dataset[i].classes[-1].numpy(), complete(model, dataset[i].inputs)[-1][1]) for i in range(len(dataset)))
     results = table_2(matrix)
     seen = sum(int(((dataset[i].inputs[-1][1] >= 0.5) & (dataset[i].classes[-1] > 0)).sum()) for i in range(len(dataset)))
-    # measured on this house: completion IoU 0.891, floor 0.911, ceiling 0.959, wall 0.900, mean
-    # 0.757 (the issue's 0.9 for completion is not reached yet: docs/results.md)
+    # measured on this house: completion IoU 0.895, floor 0.913, ceiling 0.961, wall 0.897, mean
+    # 0.772 (the issue's 0.9 for completion is not reached yet: docs/results.md)
     assert results["completion"]["iou"] >= 0.80, results
-    assert matrix[1:, 1:].sum() > 1.10 * seen  # finds 1.173 x the true voxels the scan shows (the scan: 82%)
+    assert matrix[1:, 1:].sum() > 1.10 * seen  # finds 1.176 x the true voxels the scan shows (the scan: 82%)
     for name in ("floor", "ceiling", "wall"):
         assert results["class_iou"][name] >= 0.78, results
     assert results["mean_iou"] >= 0.55, results
@@ -75,12 +77,12 @@ def test_tiles_agree_with_the_whole_room(room):
     whole = complete(model, sample.inputs)
     budget = needed_bytes(sample.inputs[-1].shape[-3:]) // 3  # forces several tiles
     tiled = complete(model, sample.inputs, budget)
-    # measured: 99.5%, 99.8% and 99.94% of the voxels agree at 20, 10 and 5 cm
+    # measured: 99.5%, 99.8% and 99.93% of the voxels agree at 20, 10 and 5 cm
     for (_, classes_a), (_, classes_b), least in zip(whole, tiled, (0.97, 0.99, 0.99)):
         assert classes_a.shape == classes_b.shape
         assert np.mean(classes_a == classes_b) >= least
     occupied = (whole[-1][1] > 0) | (tiled[-1][1] > 0)
-    assert np.mean(whole[-1][1][occupied] == tiled[-1][1][occupied]) >= 0.95  # measured 98.8%
+    assert np.mean(whole[-1][1][occupied] == tiled[-1][1][occupied]) >= 0.95  # measured 98.6%
     with pytest.raises(RoomTooLarge, match=r"needs \d+ MB for its smallest tile, over the 1 MB budget; raise --memory-budget"):
         complete(model, sample.inputs, 2**20)
 
@@ -114,7 +116,7 @@ def test_structures_from_the_default_models_predictions(room, tmp_path):
     data, _ = room
     predicted = score_split(data, "all", "predicted", tmp_path / "predicted")
     true = score_split(data, "all", "true", tmp_path / "true")
-    # measured on this house: predicted 0.993 / 0.991, true 0.993 / 0.991 (completeness / correctness)
+    # measured on this house: predicted 0.988 / 0.991, true 0.993 / 0.991 (completeness / correctness)
     assert true["completeness"] >= 0.97 and true["correctness"] >= 0.97, true
     assert predicted["completeness"] >= 0.93 and predicted["correctness"] >= 0.93, predicted
     assert all((tmp_path / "predicted" / r["record"] / "planes.json").exists() for r in predicted["rooms"])
