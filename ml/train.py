@@ -115,10 +115,9 @@ def _initial_weights(checkpoint, dilated_blocks: int) -> CompletionNetwork:
     if dilated_blocks <= had:
         return model
     grown = CompletionNetwork(replace(model.config, dilated_blocks=dilated_blocks))
-    new = [level.scan[len(level.scan) - dilated_blocks + had:] for level in grown.levels]
     with torch.no_grad():
-        for blocks in new:
-            for block in blocks:
+        for level in grown.levels:
+            for block in level.scan[grown.config.scan_blocks + had:]:  # the new blocks
                 block.body[-1].weight.zero_()
                 block.body[-1].bias.zero_()
     missing, unexpected = grown.load_state_dict(model.state_dict(), strict=False)
