@@ -120,7 +120,7 @@ def _initial_weights(checkpoint, dilated_blocks: int) -> CompletionNetwork:
             for block in level.scan[grown.config.scan_blocks + had:]:  # the new blocks
                 block.body[-1].weight.zero_()
                 block.body[-1].bias.zero_()
-    missing, unexpected = grown.load_state_dict(model.state_dict(), strict=False)
-    fresh = {name for name, _ in grown.named_parameters() if name not in model.state_dict()}
-    assert not unexpected and set(missing) == fresh, (missing, unexpected)
+    given = model.state_dict()
+    missing, unexpected = grown.load_state_dict(given, strict=False)
+    assert not unexpected and set(missing) == set(grown.state_dict()) - set(given), (missing, unexpected)
     return grown

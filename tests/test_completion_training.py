@@ -162,14 +162,14 @@ def test_fine_tuning_can_grow_dilated_blocks_that_start_as_identity(dataset, tmp
     first = train(dataset, tmp_path / "first", TrainConfig(steps=4, batch_size=2, val_every=4, augment=False), SMALL, progress=False)
     given_state = checkpoints.load(first)[1]
     grown_path = train(dataset, tmp_path / "grown", TrainConfig(steps=1, batch_size=2, val_every=1, learning_rate=0.0),
-                       replace(ModelConfig(), dilated_blocks=2), progress=False, init=first)
+                       ModelConfig(dilated_blocks=2), progress=False, init=first)
     grown, state = checkpoints.load(grown_path)
     assert state["config"] == {**SMALL.to_dict(), "dilated_blocks": 2}
     assert [len(level.scan) for level in grown.levels] == [SMALL.scan_blocks + 2] * SMALL.levels
     assert [level.scan[-1].body[2].dilation for level in grown.levels] == [(4, 4, 4)] * SMALL.levels
     assert float((tmp_path / "grown" / "log.csv").read_text().splitlines()[1].split(",")[4]) == pytest.approx(given_state["best_val"], rel=1e-5)
     trained = checkpoints.load(train(dataset, tmp_path / "trained", TrainConfig(steps=3, batch_size=2, val_every=3),
-                                     replace(ModelConfig(), dilated_blocks=2), progress=False, init=first))[0]
+                                     ModelConfig(dilated_blocks=2), progress=False, init=first))[0]
     assert all(level.scan[-1].body[-1].weight.abs().sum() > 0 for level in trained.levels)
 
 

@@ -4,7 +4,6 @@ inference under a small memory budget agrees with the whole-room pass."""
 
 import subprocess
 import sys
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -36,7 +35,7 @@ def test_the_shipped_checkpoint_is_small_and_loads_with_weights_only():
     path = checkpoints.DEFAULT_CHECKPOINT
     assert path.stat().st_size <= 20 * 2**20
     state = torch.load(path, map_location="cpu", weights_only=True)
-    shipped = replace(ModelConfig(), dilated_blocks=3)  # the defaults, grown by the recipe's last run (docs/results.md)
+    shipped = ModelConfig(dilated_blocks=3)  # the defaults, grown by the recipe's last run (docs/results.md)
     assert state["config"] == shipped.to_dict() and [c["name"] for c in state["classes"]][1] == "floor"
     model, _ = checkpoints.load(path)
     assert sum(p.numel() for p in model.parameters()) == sum(p.numel() for p in type(model)(shipped).parameters())
