@@ -14,6 +14,7 @@ from .voxelcnn_train import VoxelCNNTrainConfig
 
 MODELS = ["completion", "voxelcnn", "arrangement"]
 DEFAULTS = {"completion": DEFAULT_CHECKPOINT, "voxelcnn": DEFAULT_VOXELCNN, "arrangement": DEFAULT_ARRANGEMENT}
+WIDTHS = ("scan_channels", "scan_blocks", "group_channels", "prediction_channels", "blocks_per_group")  # ModelConfig's, as options
 
 
 def main(argv=None) -> int:
@@ -51,7 +52,7 @@ def main(argv=None) -> int:
                          metavar="W", help="cross-entropy weight per class id 0 (empty) to 8 (default %(default)s)")
     command.add_argument("--tdf-weight", type=float, default=defaults.tdf_weight, help="weight of the TDF's L1 loss")
     widths = ModelConfig()
-    for name in ("scan_channels", "scan_blocks", "group_channels", "prediction_channels", "blocks_per_group"):
+    for name in WIDTHS:
         command.add_argument(f"--{name.replace('_', '-')}", type=int, default=getattr(widths, name),
                              help=f"network width (default {getattr(widths, name)}; docs/model.md)")
     command.add_argument("--dilated-blocks", type=int, default=widths.dilated_blocks,
@@ -207,9 +208,7 @@ def main(argv=None) -> int:
                          teacher_forcing=args.teacher_forcing, augment=not args.no_augment, yaw_fraction=args.yaw_fraction,
                          preparation="crop" if args.crop else "pad", encoding=args.encoding, seed=args.seed,
                          class_weights=args.class_weights, tdf_weight=args.tdf_weight)
-    model_config = ModelConfig(scan_channels=args.scan_channels, scan_blocks=args.scan_blocks, group_channels=args.group_channels,
-                               prediction_channels=args.prediction_channels, blocks_per_group=args.blocks_per_group,
-                               dilated_blocks=args.dilated_blocks)
+    model_config = ModelConfig(**{name: getattr(args, name) for name in (*WIDTHS, "dilated_blocks")})
     try:
         best = train(args.data, args.out, config, model_config, init=args.init)
     except (ValueError, FileNotFoundError) as error:
