@@ -10,8 +10,8 @@ measure the agreement on a real room.
 
 Every run averages the network over the four quarter turns about the vertical axis (the
 rotations training augments with): class probabilities and TDFs of the turned room are turned
-back and averaged. On the default dataset's test split this lifts completion IoU from 0.895
-to 0.899, walls from 0.886 to 0.891 and the class mean from 0.744 to 0.766 (the shipped
+back and averaged. On the default dataset's test split this lifts completion IoU from 0.896
+to 0.900, walls from 0.889 to 0.894 and the class mean from 0.746 to 0.770 (the shipped
 model), for about three times the time (docs/model.md; the flips of the eightfold
 augmentation added nothing more on the validation split). The average is also exactly
 equivariant: a turned room gets the turned prediction. `turns=1` is the single pass (the speed benchmark times that one).

@@ -48,8 +48,8 @@ def test_the_default_model_completes_a_house_it_never_saw(room):
     matrix = sum(confusion(dataset[i].classes[-1].numpy(), complete(model, dataset[i].inputs)[-1][1]) for i in range(len(dataset)))
     results = table_2(matrix)
     seen = sum(int(((dataset[i].inputs[-1][1] >= 0.5) & (dataset[i].classes[-1] > 0)).sum()) for i in range(len(dataset)))
-    # measured on this house: completion IoU 0.900, floor 0.921, ceiling 0.964, wall 0.921, mean
-    # 0.804 (the 0.9 for completion is not reached yet: docs/results.md)
+    # measured on this house: completion IoU 0.900, floor 0.922, ceiling 0.965, wall 0.924, mean
+    # 0.804 (the test split's figures, against the targets: docs/results.md)
     assert results["completion"]["iou"] >= 0.80, results
     assert matrix[1:, 1:].sum() > 1.10 * seen  # finds 1.184 x the true voxels the scan shows (the scan: 82%)
     for name in ("floor", "ceiling", "wall"):
@@ -76,12 +76,12 @@ def test_tiles_agree_with_the_whole_room(room):
     whole = complete(model, sample.inputs)
     budget = needed_bytes(sample.inputs[-1].shape[-3:]) // 3  # forces several tiles
     tiled = complete(model, sample.inputs, budget)
-    # measured: 99.6%, 99.9% and 99.96% of the voxels agree at 20, 10 and 5 cm
+    # measured: 99.6%, 99.9% and 99.95% of the voxels agree at 20, 10 and 5 cm
     for (_, classes_a), (_, classes_b), least in zip(whole, tiled, (0.97, 0.99, 0.99)):
         assert classes_a.shape == classes_b.shape
         assert np.mean(classes_a == classes_b) >= least
     occupied = (whole[-1][1] > 0) | (tiled[-1][1] > 0)
-    assert np.mean(whole[-1][1][occupied] == tiled[-1][1][occupied]) >= 0.95  # measured 99.1%
+    assert np.mean(whole[-1][1][occupied] == tiled[-1][1][occupied]) >= 0.95  # measured 99.0%
     with pytest.raises(RoomTooLarge, match=r"needs \d+ MB for its smallest tile, over the 1 MB budget; raise --memory-budget"):
         complete(model, sample.inputs, 2**20)
 
