@@ -11,6 +11,7 @@ from pathlib import Path
 import bpy
 from bpy.props import BoolProperty, FloatProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
+from mathutils import Matrix
 
 from ..dataset_tools.errors import InputError
 from ..dataset_tools.formats.floor_plans import plan_meshes, read_floor_plan
@@ -50,6 +51,7 @@ class PSTRUCT_OT_import_floor_plan(bpy.types.Operator, ImportHelper):
         context.scene.collection.children.link(root)
         root["pstruct_floor_plan"] = str(path)
         collections = {}
+        placed = Matrix(document["to_scan"]) if "to_scan" in document else None
         window_manager = context.window_manager
         window_manager.progress_begin(0, len(meshes))
         try:
@@ -67,6 +69,8 @@ class PSTRUCT_OT_import_floor_plan(bpy.types.Operator, ImportHelper):
                                                               [mesh["label"]] * len(mesh["polygons"]), colors,
                                                               collections[key], thickness)
                 obj["pstruct_kind"] = mesh["kind"]
+                if placed is not None:  # a scan's plan: placed on the scan, in its frame and units
+                    obj.matrix_world = placed
                 if mesh["kind"] == "wall":
                     obj["pstruct_openings"] = mesh["openings"]
                 window_manager.progress_update(done + 1)

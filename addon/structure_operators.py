@@ -10,6 +10,7 @@ import bpy
 import numpy as np
 from bpy.props import BoolProperty, FloatProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper, ImportHelper
+from mathutils import Matrix
 
 from ..dataset_tools.classes import LABEL_ATTRIBUTE, WINDOW
 from ..dataset_tools.errors import InputError
@@ -46,8 +47,9 @@ class PSTRUCT_OT_import_prediction(bpy.types.Operator, ImportHelper):
     def execute(self, context):
         path = Path(self.filepath)
         try:
+            to_scan = None
             if path.suffix == ".npz":
-                centres, classes, voxel_size = read_prediction(path)
+                centres, classes, voxel_size, to_scan = read_prediction(path)
             else:
                 centres, classes = read_point_cloud(path)
                 voxel_size = self.point_size
@@ -61,6 +63,8 @@ class PSTRUCT_OT_import_prediction(bpy.types.Operator, ImportHelper):
         name = path.stem
         obj = structure_objects.create_points_object(name, centres, classes, voxel_size,
                                                      palette.palette_colors(context.scene), context.scene.collection)
+        if to_scan is not None:  # a scan's room: its grid frame placed on the scan
+            obj.matrix_world = Matrix(to_scan.tolist())
         self.report({'INFO'}, f"Imported {len(centres)} labeled points as '{obj.name}'")
         return {'FINISHED'}
 

@@ -11,6 +11,21 @@ def transform_points(points: np.ndarray, matrix) -> np.ndarray:
     return points @ matrix[:3, :3].T + matrix[:3, 3]
 
 
+def similarity_scale(matrix) -> float:
+    """The uniform scale of a 4x4 similarity transform (a rotation times a scale, and a shift):
+    how lengths change under it."""
+    return float(abs(np.linalg.det(np.asarray(matrix, np.float64)[:3, :3])) ** (1 / 3))
+
+
+def transform_plane(normal, offset: float, matrix) -> tuple[np.ndarray, float]:
+    """The plane n . x = offset moved by the 4x4 similarity `matrix`: (unit normal, offset)."""
+    matrix = np.asarray(matrix, np.float64)
+    normal = np.asarray(normal, np.float64)
+    turned = matrix[:3, :3] @ normal / similarity_scale(matrix)
+    on_plane = transform_points((normal * offset)[None], matrix)[0]
+    return turned, float(turned @ on_plane)
+
+
 def point_in_polygon(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     """(n,) bool: whether each of (n, 2) points lies inside the (m, 2) polygon (even-odd rule)."""
     points, polygon = np.asarray(points, float), np.asarray(polygon, float)

@@ -103,11 +103,27 @@ def cmd_predict(args) -> int:
             print(f"{storey['name']}: {storey['rooms']} rooms")
         print(f"wrote {plan['path']}, model.ply and floor_plan.png")
         return 0
+    budget = int(args.memory_budget * 2**20)
+    if _is_scan(args.input):
+        from .scan_predict import predict_scan
+
+        model, _ = checkpoints.load(checkpoint, GRID_LABELERS)
+        model.eval()
+        result = predict_scan(args.input, model, args.out, args.units, args.up, budget, args.turns, force=args.force)
+        print(f"{len(result.rooms)} rooms labeled; wrote {result.points_file} and each room's prediction")
+        return 0
     from .predict import predict
 
-    result = predict(args.input, checkpoint, args.out, int(args.memory_budget * 2**20), args.turns, force=args.force)
+    result = predict(args.input, checkpoint, args.out, budget, args.turns, force=args.force)
     print(f"{result['voxels']} occupied voxels predicted; wrote {result['npz']} and its .ply and .png")
     return 0
+
+
+def _is_scan(source) -> bool:
+    """A scan file (any format we read), as opposed to a record folder or a scene bundle."""
+    from dataset_tools.formats.scans import SCAN_SUFFIXES
+
+    return Path(source).suffix.lower() in SCAN_SUFFIXES and not Path(source).is_dir()
 
 
 def cmd_ablate(args) -> int:
@@ -148,14 +164,35 @@ def cmd_score(args) -> int:
 
 
 def cmd_reconstruct(args) -> int:
+    _, checkpoint = network_of(args, GRID_LABELERS)
+    if _is_scan(args.source):
+        from .scan_reconstruct import reconstruct_scan
+
+        summary = reconstruct_scan(args.source, args.out, checkpoint, args.units, args.up, force=args.force,
+                                   progress_file=args.progress_file, progress=_print_progress)
+        for storey in summary["storeys"]:
+            rooms = ", ".join(f"{room['id']} ({'' if room['layout'] else 'no '}layout)" for room in storey["rooms"])
+            print(f"storey {storey['index']}: {rooms}; plan {storey['floor_plan'] or storey['problem']}")
+        return 0
     from .reconstruct import reconstruct
 
-    _, checkpoint = network_of(args, GRID_LABELERS)
     result = reconstruct(args.source, args.out, checkpoint, progress_file=args.progress_file, force=args.force,
-                         progress=lambda p: print(f"{p['done']}/{p['total'] or '?'} {p['stage']}", flush=True))
+                         progress=_print_progress)
     for room in result["rooms"]:
         print(f"{room['room_id']}: {room['planes']}" + (f" ({room['problem']})" if room["problem"] else ""))
     return 0
+
+
+def _print_progress(step: dict) -> None:
+    print(f"{step['done']}/{step['total'] or '?'} {step['stage']}", flush=True)
+
+
+def _add_scan_frame(parser) -> None:
+    from dataset_tools.scanning.frame import AXES, UNITS
+
+    scans = parser.add_argument_group("scans (their frame is found; these override it)")
+    scans.add_argument("--units", choices=UNITS, help="the file's unit of length")
+    scans.add_argument("--up", choices=AXES, help="the file's axis that points up")
 
 
 def _add_network(parser, kinds, what: str) -> None:
@@ -269,6 +306,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_turns(completion)
     prediction.add_argument_group("ArrangementNet").add_argument(
         "--storey", help="on a dataset: the house (house_0003) or one storey (house_0003__s1)")
+    _add_scan_frame(prediction)
     prediction.set_defaults(run=cmd_predict)
 
     ablation = sub.add_parser("ablate", help="the paper's ablations at a small scale "
@@ -306,13 +344,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     rebuild = sub.add_parser("reconstruct", help="scan, complete, extract: rooms with trajectories to structures "
                                                  "(Blender's button)")
-    rebuild.add_argument("source", help="a scene bundle (.npz) from the add-on, or a folder of generated houses")
+    rebuild.add_argument("source", help="a scan (.ply .las .laz .e57 .pcd .xyz .txt .pts .csv), a scene bundle (.npz) "
+                                        "from the add-on, or a folder of generated houses")
     rebuild.add_argument("--out", required=True, help="folder for scans, predictions, planes.json per room")
     _add_force(rebuild, "reconstruction.json, the scans and the rooms' files")
     _add_network(rebuild, GRID_LABELERS, "that labels the rooms")
     rebuild.add_argument("--progress-file", metavar="PATH",
                          help="keep {done, total, stage} in this JSON file, replaced atomically at each step, "
                               "for a program that watches (the Blender add-on)")
+    _add_scan_frame(rebuild)
     rebuild.set_defaults(run=cmd_reconstruct)
     return parser
 

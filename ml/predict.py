@@ -13,6 +13,8 @@ import numpy as np
 from dataset_tools.files import atomic_path, check_output, refuse_overwrite
 from dataset_tools.formats.ply import write_point_cloud
 from dataset_tools.formats.point_clouds import read_scan
+from dataset_tools.formats.predictions import TO_SCAN
+from dataset_tools.geometry import transform_points
 
 from . import checkpoints
 from .completion.inference import DEFAULT_BUDGET, TURNS
@@ -43,15 +45,19 @@ def predict(source, checkpoint, out, budget: int = DEFAULT_BUDGET, turns: int = 
     return write_prediction(files, labels)
 
 
-def write_prediction(files: list[Path], labels: RoomLabels) -> dict:
-    """The npz, the labeled PLY of its finest level's occupied voxels and the top-down PNG."""
+def write_prediction(files: list[Path], labels: RoomLabels, to_scan=None) -> dict:
+    """The npz, the labeled PLY of its finest level's occupied voxels and the top-down PNG. With
+    `to_scan` (the grid's frame to a scan's frame and units, 4x4), the npz keeps it and the PLY
+    lies in the scan's frame."""
     npz, ply, png = files
+    arrays = labels.arrays() if to_scan is None else {**labels.arrays(), TO_SCAN: np.asarray(to_scan, np.float64)}
     with atomic_path(npz) as temporary, open(temporary, "wb") as handle:
-        np.savez_compressed(handle, **labels.arrays())
+        np.savez_compressed(handle, **arrays)
     spec = labels.specs[-1]
     occupied = np.argwhere(labels.finest > 0)
     centres = np.asarray(spec.origin) + (occupied + 0.5) * spec.voxel_size
-    write_point_cloud(ply, centres, labels.finest[tuple(occupied.T)])
+    write_point_cloud(ply, centres if to_scan is None else transform_points(centres, to_scan),
+                      labels.finest[tuple(occupied.T)])
     drawn = labels.scanned.astype(np.uint8) * 8  # the input in the object colour
     top_down_comparison(png, drawn, labels.finest, labels.name, ("input scan", "prediction"))
     return {"voxels": int(len(occupied)), "npz": npz}

@@ -40,9 +40,14 @@ def wall_feature(storey: int, number: int, start, end, bottom: float, top: float
                            "bottom_z": round(bottom, 4), "top_z": round(top, 4), "openings": openings}}
 
 
-def write_floor_plan(path, features: list[dict], storeys: list[dict], source: str) -> None:
-    write_json(path, {"format": FLOOR_PLAN_FORMAT, "version": FLOOR_PLAN_VERSION, "type": "FeatureCollection",
-                      "source": source, "storeys": storeys, "features": features})
+def write_floor_plan(path, features: list[dict], storeys: list[dict], source: str, to_scan=None) -> None:
+    """The plan in its own frame (x, y in plan, z up, metres); `to_scan`, when the plan was made of a
+    scan in another frame, the 4x4 matrix from the plan's frame to the scan's frame and units."""
+    document = {"format": FLOOR_PLAN_FORMAT, "version": FLOOR_PLAN_VERSION, "type": "FeatureCollection",
+                "source": source, "storeys": storeys, "features": features}
+    if to_scan is not None:
+        document["to_scan"] = np.asarray(to_scan, np.float64).round(9).tolist()
+    write_json(path, document)
 
 
 _FIX = "write it again with `python -m ml predict --model arrangement`"
@@ -60,6 +65,8 @@ def read_floor_plan(path) -> dict:
     document = read_json(path, FloorPlanError, FLOOR_PLAN_FORMAT, (FLOOR_PLAN_VERSION,), fix=_FIX,
                          what="floor plan of `python -m ml predict --model arrangement`")
     check(document, _PLAN, path, FloorPlanError, fix=_FIX)
+    if "to_scan" in document:
+        numbers(document["to_scan"], (4, 4), path, FloorPlanError, "to_scan", _FIX)
     for k, feature in enumerate(document["features"]):
         where, properties = f"{path}: feature {k}", feature["properties"]
         place, coordinates = f"features[{k}]", feature["geometry"]["coordinates"]

@@ -10,14 +10,18 @@ from ..classes import NUM_CLASSES
 from ..errors import InputError
 from ..reading import finite, npz_arrays
 
+TO_SCAN = "to_scan"  # the array of the matrix from the prediction's grid frame to the scan's
+
 
 class PredictionError(InputError):
     """A file that is not a readable prediction; the message says which and how to fix it."""
 
 
-def read_prediction(path) -> tuple[np.ndarray, np.ndarray, float]:
-    """(centres (n, 3), classes (n,) int64, voxel size) of the occupied voxels of the finest
-    level of a *_prediction.npz."""
+def read_prediction(path) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+    """(centres (n, 3), classes (n,) int64, voxel size, to_scan (4, 4)) of the occupied voxels of
+    the finest level of a *_prediction.npz: centres in the grid's frame, and the matrix that takes
+    them into the scan's own frame and units (identity for a record's prediction, whose grid is
+    the record's)."""
     path = Path(path)
     fix = "run `python -m ml predict` again"
 
@@ -41,4 +45,17 @@ def read_prediction(path) -> tuple[np.ndarray, np.ndarray, float]:
         raise PredictionError(f"{path}: {name} holds class ids {classes.min()} to {classes.max()}, beyond the "
                               f"{NUM_CLASSES} classes 0 to {NUM_CLASSES - 1} of dataset_tools.classes; {fix}")
     index = np.argwhere(classes > 0)
-    return origin + (index + 0.5) * voxel_size, classes[tuple(index.T)].astype(np.int64), voxel_size
+    return (origin + (index + 0.5) * voxel_size, classes[tuple(index.T)].astype(np.int64), voxel_size,
+            _to_scan(path, fix))
+
+
+def _to_scan(path, fix: str) -> np.ndarray:
+    """The prediction's `to_scan` matrix, checked: a finite 4x4 similarity transform."""
+    arrays = npz_arrays(path, PredictionError, lambda names: [n for n in names if n == TO_SCAN], fix, "prediction npz")
+    if TO_SCAN not in arrays:
+        return np.eye(4)
+    matrix = np.asarray(arrays[TO_SCAN], np.float64)
+    finite(matrix, path, PredictionError, f"array '{TO_SCAN}'", fix, False)
+    if matrix.shape != (4, 4) or not np.allclose(matrix[3], [0, 0, 0, 1]) or abs(np.linalg.det(matrix[:3, :3])) < 1e-12:
+        raise PredictionError(f"{path}: array '{TO_SCAN}' is not a 4x4 transform with a last row 0 0 0 1; {fix}")
+    return matrix

@@ -16,7 +16,7 @@ import numpy as np
 from dataset_tools.classes import CEILING, DOOR, DOOR_FRAME, SLANTED_CEILING, WINDOW
 from dataset_tools.formats.floor_plans import plan_meshes, room_feature, wall_feature, write_floor_plan
 from dataset_tools.formats.ply import write_polygon_mesh
-from dataset_tools.geometry import point_in_polygon
+from dataset_tools.geometry import point_in_polygon, transform_points
 
 from ..pictures import floor_plan_picture
 from .arrangement import proximity_groups
@@ -83,17 +83,20 @@ def storey_features(storey: int, rooms: list[np.ndarray], points: np.ndarray, cl
     return features, floor_z
 
 
-def write_plan_files(out, features: list[dict], storeys: list[dict], source: str) -> dict:
-    """floor_plan.json, model.ply and floor_plan.png in `out`."""
+def write_plan_files(out, features: list[dict], storeys: list[dict], source: str, to_scan=None) -> dict:
+    """floor_plan.json, model.ply and floor_plan.png in `out`; with `to_scan` (the plan's frame to a
+    scan's frame and units, a 4x4 matrix), floor_plan.json carries it and model.ply lies in the scan's."""
     plan, model, picture = (Path(out) / name for name in PLAN_FILES)
     document = {"features": features, "storeys": storeys}
-    write_floor_plan(plan, features, storeys, source)
+    write_floor_plan(plan, features, storeys, source, to_scan)
     vertices, polygons, labels = [], [], []
     for mesh in plan_meshes(document):
         polygons += [[v + len(vertices) for v in p] for p in mesh["polygons"]]
         labels += [mesh["label"]] * len(mesh["polygons"])
         vertices += mesh["vertices"].tolist()
-    write_polygon_mesh(model, np.asarray(vertices), polygons, np.asarray(labels),
+    vertices = np.asarray(vertices, np.float64).reshape(-1, 3)
+    write_polygon_mesh(model, vertices if to_scan is None else transform_points(vertices, to_scan), polygons,
+                       np.asarray(labels),
                        comment=f"floor plan model of {source}")
     floor_plan_picture(picture, document, source)
     return document

@@ -63,15 +63,22 @@ def predict_floor_plan(source, checkpoint, out, storey: str | None = None, force
         name = chosen[0].house_id
     else:
         points, classes = read_scan(source)
-        item = Storey(source.stem, 0, "", [])
-        plan = floor_plan(model, storey_graph(item, extracted_walls(points, classes), (points, classes)))
-        openings = opening_groups(*voxelize(points, classes.astype(np.int64), EXTRACTION_VOXEL), EXTRACTION_VOXEL)
-        made, floor_z = storey_features(0, plan["rooms"], points, classes, openings)
+        made, storey_summary = cloud_plan(model, source.stem, 0, points, classes)
         features += made
-        summary.append({"index": 0, "name": source.stem, "floor_z": round(floor_z, 4), "rooms": len(plan["rooms"])})
+        summary.append(storey_summary)
         name = source.stem
     write_plan_files(out, features, summary, name)
     return {"storeys": summary, "path": Path(out) / "floor_plan.json"}
+
+
+def cloud_plan(model, name: str, index: int, points: np.ndarray, classes: np.ndarray) -> tuple[list[dict], dict]:
+    """(features, the storey's summary entry) of storey `index`'s plan from its labeled points
+    (z up, metres): walls extracted from the wall points, doors and windows from theirs."""
+    storey = Storey(name, index, "", [])
+    plan = floor_plan(model, storey_graph(storey, extracted_walls(points, classes), (points, classes)))
+    openings = opening_groups(*voxelize(points, classes.astype(np.int64), EXTRACTION_VOXEL), EXTRACTION_VOXEL)
+    features, floor_z = storey_features(index, plan["rooms"], points, classes, openings)
+    return features, {"index": index, "name": name, "floor_z": round(floor_z, 4), "rooms": len(plan["rooms"])}
 
 
 def _house_storeys(data: Path, storey: str | None) -> list[Storey]:

@@ -19,6 +19,7 @@ from dataset_tools.formats.ply import write_polygon_mesh
 from dataset_tools.formats.point_clouds import read_scan
 from dataset_tools.formats.predictions import PredictionError, read_prediction
 from dataset_tools.formats.structures import class_name, write_planes_json
+from dataset_tools.geometry import similarity_scale, transform_plane, transform_points
 
 from .layout import Layout, LayoutError, build_layout
 from .planes import Plane, PlaneSettings, extract_planes, orient_into_room, plane_basis
@@ -40,9 +41,10 @@ class Extraction:
     problem: str | None  # why there is no layout
 
 
-def read_labeled_voxels(path) -> tuple[np.ndarray, np.ndarray, float]:
-    """(voxel centres (n, 3), classes (n,), voxel size) of a prediction npz (its finest level)
-    or a point cloud PLY/XYZ (voxelized at VOXEL_SIZE, each voxel its points' majority class)."""
+def read_labeled_voxels(path) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+    """(voxel centres (n, 3), classes (n,), voxel size, to_scan (4, 4)) of a prediction npz (its
+    finest level, and the matrix into its scan's frame) or a labeled point cloud (voxelized at
+    VOXEL_SIZE, each voxel its points' majority class; read as it is: z up, metres)."""
     path = Path(path)
     if not path.is_file():
         raise ExtractionError(f"{path}: no such file (give a *_prediction.npz from `ml predict` or a .ply point cloud)")
@@ -55,7 +57,7 @@ def read_labeled_voxels(path) -> tuple[np.ndarray, np.ndarray, float]:
         points, classes = read_scan(path)
     except ValueError as error:
         raise ExtractionError(str(error)) from None
-    return *voxelize(points, classes.astype(np.int64), VOXEL_SIZE), VOXEL_SIZE
+    return *voxelize(points, classes.astype(np.int64), VOXEL_SIZE), VOXEL_SIZE, np.eye(4)
 
 
 def voxelize(points: np.ndarray, classes: np.ndarray, voxel_size: float) -> tuple[np.ndarray, np.ndarray]:
@@ -133,20 +135,39 @@ def boundary_polygon(plane: Plane, inliers: np.ndarray) -> np.ndarray:
     return projected[ring]
 
 
-def write_extraction(result: Extraction, out, source: str) -> dict:
-    """planes.json, layout.ply (when the planes close a room) and planes.png into `out`."""
+def write_extraction(result: Extraction, out, source: str, to_scan=None) -> dict:
+    """planes.json, layout.ply (when the planes close a room) and planes.png into `out`. With
+    `to_scan` (a 4x4 similarity from the extraction's frame to a scan's frame and units), the
+    planes and the layout are written in the scan's frame, so they lie on the scan; a plane's
+    `kind` stays what it is in the world (horizontal, vertical) and the picture in the room's frame."""
     planes_file, layout_file, picture = (Path(out) / name for name in FILES)
-    planes = [plane_record(p, result.points, result.voxel_size, k) for k, p in enumerate(result.planes)]
+    to_scan = np.eye(4) if to_scan is None else np.asarray(to_scan, np.float64)
+    scale = similarity_scale(to_scan)
+    planes = [_moved(plane_record(p, result.points, result.voxel_size, k), to_scan, scale)
+              for k, p in enumerate(result.planes)]
     if result.layout is not None:
-        write_polygon_mesh(layout_file, result.layout.vertices, result.layout.polygons, result.layout.labels,
-                           comment=f"layout of {source}")
+        write_polygon_mesh(layout_file, transform_points(result.layout.vertices, to_scan), result.layout.polygons,
+                           result.layout.labels, comment=f"layout of {source}")
     else:
         layout_file.unlink(missing_ok=True)  # a stale layout from an earlier run would contradict planes.json
-    bounds = (result.points.min(axis=0) - result.voxel_size / 2, result.points.max(axis=0) + result.voxel_size / 2)
-    document = write_planes_json(planes_file, planes, source, result.voxel_size, bounds,
+    corners = np.array(np.meshgrid(*zip(result.points.min(axis=0) - result.voxel_size / 2,
+                                        result.points.max(axis=0) + result.voxel_size / 2), indexing="ij"))
+    moved = transform_points(corners.reshape(3, -1).T, to_scan)
+    document = write_planes_json(planes_file, planes, source, result.voxel_size * scale,
+                                 (moved.min(axis=0), moved.max(axis=0)),
                                  layout_file.name if result.layout is not None else None, result.problem)
     plot_planes(picture, result, source)
     return document
+
+
+def _moved(record: dict, to_scan: np.ndarray, scale: float) -> dict:
+    """A planes.json entry in the frame `to_scan` leads to (unchanged for the identity)."""
+    if np.allclose(to_scan, np.eye(4)):
+        return record
+    normal, offset = transform_plane(record["normal"], record["offset"], to_scan)
+    return {**record, "normal": np.round(normal, 6).tolist(), "offset": round(offset, 6),
+            "area": round(record["area"] * scale**2, 4),
+            "boundary": transform_points(np.asarray(record["boundary"], float), to_scan).round(4).tolist()}
 
 
 def plot_planes(path: Path, result: Extraction, title: str) -> None:
@@ -184,9 +205,9 @@ def extract_file(source, out, semantics: bool = True, force: bool = False) -> di
     """The `extract` command: read, extract, write; returns planes.json's content. An earlier
     extraction in `out` is replaced only with `force`, and `out` is checked before the read."""
     refuse_overwrite([check_output(out) / name for name in FILES], force)
-    points, classes, voxel_size = read_labeled_voxels(source)
+    points, classes, voxel_size, to_scan = read_labeled_voxels(source)
     result = extract(points, classes if semantics else None, voxel_size)
-    return write_extraction(result, out, str(source))
+    return write_extraction(result, out, str(source), to_scan)
 
 
 def summary(document: dict) -> str:

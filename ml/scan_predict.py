@@ -1,0 +1,78 @@
+"""`python -m ml predict SCAN`: a real scan's rooms completed and labeled one by one.
+
+The scan goes through the front end (dataset_tools.scanning.front_end: its frame, storeys and
+rooms), each room through the network in the room's own frame, and every result back into the
+file's frame and units, so it lies on the scan: each room's prediction under
+OUT/s<storey>/<room>/ (the npz keeps its `to_scan` matrix, the PLY lies on the scan) and every
+input point, in input order, with its class in OUT/<name>_points.ply.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy import ndimage
+from tqdm import tqdm
+
+from dataset_tools.files import check_output, refuse_overwrite
+from dataset_tools.formats.ply import write_point_cloud
+from dataset_tools.scanning.front_end import ScanLayout, ScanRoom, understand_scan
+
+from .completion.inference import DEFAULT_BUDGET, TURNS
+from .networks import NETWORKS, kind_of
+from .predict import SUFFIXES, write_prediction
+from .room_labels import RoomLabels
+
+REACH = 2  # finest voxels: a scanned point the network left empty takes the class of a labeled voxel this near
+
+
+@dataclass
+class ScanPrediction:
+    layout: ScanLayout
+    rooms: list[tuple[ScanRoom, RoomLabels]]
+    point_classes: np.ndarray  # (n,) uint8: every input point's class, 0 outside every room
+    points_file: Path
+
+
+def room_folder(out: Path, room: ScanRoom) -> Path:
+    return Path(out) / f"s{room.split.storey}" / room.id
+
+
+def predict_scan(path, model, out, units: str | None = None, up: str | None = None, budget: int = DEFAULT_BUDGET,
+                 turns: int = TURNS, force: bool = False, progress: bool = True) -> ScanPrediction:
+    """Every room of the scan at `path` labeled by `model` (a network that labels grids) into
+    `out`; `units` and `up` override what the front end finds. Earlier results are replaced only
+    with `force`."""
+    out = check_output(out)
+    layout = understand_scan(path, units, up)
+    points_file = out / f"{layout.name}_points.ply"
+    refuse_overwrite([points_file, *(room_folder(out, room) / f"{room.id}_prediction{suffix}"
+                                     for room in layout.rooms for suffix in SUFFIXES)], force)
+    network = NETWORKS[kind_of(model)]
+    classes = np.zeros(len(layout.canonical), np.uint8)
+    rooms = []
+    for room in tqdm(layout.rooms, desc="labeling rooms", unit="room", disable=not progress):
+        local = layout.room_points(room)
+        labels = network.label_points(model, local, room.id, budget, turns)
+        folder = room_folder(out, room)
+        write_prediction([folder / f"{room.id}_prediction{suffix}" for suffix in SUFFIXES], labels,
+                         layout.to_file(room))
+        classes[room.indices] = point_classes(labels, local)
+        rooms.append((room, labels))
+    write_point_cloud(points_file, layout.scan.points, classes)
+    return ScanPrediction(layout, rooms, classes, points_file)
+
+
+def point_classes(labels: RoomLabels, points: np.ndarray) -> np.ndarray:
+    """(k,) uint8: each point's class, that of its finest voxel or, where the network left that
+    voxel empty (a point of clutter thinner than a voxel, a stray ray), the class of the nearest
+    labeled voxel within REACH voxels; 0 beyond, and outside the grid."""
+    spec = labels.specs[-1]
+    finest = labels.finest
+    distance, nearest = ndimage.distance_transform_edt(finest == 0, return_indices=True)
+    filled = finest[tuple(nearest)]
+    filled[distance > REACH] = 0
+    ijk, inside = spec.indices(points)
+    result = np.zeros(len(points), np.uint8)
+    result[inside] = filled[tuple(ijk[inside].T)]
+    return result
