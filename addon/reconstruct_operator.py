@@ -1,4 +1,5 @@
-"""`pstruct.reconstruct`: one click from a room with an embedded trajectory to its structures.
+"""`pstruct.reconstruct` and `pstruct.reconstruct_scan`: one click from a room with an embedded
+trajectory, or from an imported scan, to its structures.
 
 The room (and the scene around it, which occludes the scanner) is written as a scene bundle and
 `python -m ml reconstruct` runs on it in the toolkit's Python, which has torch (Blender's own
@@ -109,4 +110,71 @@ class PSTRUCT_OT_reconstruct(ToolkitProcess, bpy.types.Operator):
         return {'FINISHED'}
 
 
-CLASSES_TO_REGISTER = (PSTRUCT_OT_reconstruct,)
+SCAN = "pstruct_scan"  # the object property of an imported scan: its file
+UNITS = [('AUTO', "Find", "Found from the floors' and ceilings' heights")] + [
+    (u, u, f"The file's coordinates are in {u}") for u in ("m", "cm", "mm", "in", "ft")]
+AXES = [('AUTO', "Find", "Found from the floors and ceilings")] + [
+    (a, a, f"The file's {a} axis points up") for a in ("+x", "-x", "+y", "-y", "+z", "-z")]
+
+
+class PSTRUCT_OT_reconstruct_scan(ToolkitProcess, bpy.types.Operator):
+    """Reconstruct the active scan: its storeys and rooms, each room's structures and each
+    storey's floor plan, imported on the scan"""
+
+    bl_idname = "pstruct.reconstruct_scan"
+    bl_label = "Reconstruct Scan"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    units: bpy.props.EnumProperty(name="Units", items=UNITS, description="The scan file's unit of length")
+    up: bpy.props.EnumProperty(name="Up Axis", items=AXES, description="The scan file's axis that points up")
+    checkpoint: StringProperty(name="Checkpoint", subtype='FILE_PATH',
+                               description="Completion network (default: the shipped model)")
+
+    def toolkit_command(self, context):
+        python = toolkit_python(context)
+        self._folder = toolkit_folder(python) if python and Path(python).exists() else None
+        if self._folder is None:
+            self.report({'ERROR'}, "Set the toolkit's Python in Preferences > Add-ons > Permanent Structures to the "
+                                   ".venv/bin/python of a checkout (`make install`): reconstruction needs its torch")
+            return None
+        scan = context.active_object
+        if scan is None or SCAN not in scan or not Path(scan[SCAN]).is_file():
+            self.report({'ERROR'}, "Make an imported scan active (File > Import > Scan); its file must still be there")
+            return None
+        self._scan = scan.name
+        self._out = self.work_folder() / "out"
+        self.progress_title = f"Reconstructing {scan.name}"
+        command = [python, "-m", "ml", "reconstruct", scan[SCAN], "--out", str(self._out)]
+        command += [] if self.units == 'AUTO' else ["--units", self.units]
+        command += [] if self.up == 'AUTO' else ["--up", self.up]
+        if self.checkpoint:
+            command += ["--checkpoint", bpy.path.abspath(self.checkpoint)]
+        return command, self._folder
+
+    def cancelled_message(self) -> str:
+        return "Reconstruction cancelled; nothing was imported"
+
+    def toolkit_finished(self, context):
+        summary = json.loads((self._out / "summary.json").read_text())
+        placed = bpy.data.objects[self._scan].matrix_world.copy()  # results lie on the scan where its object is now
+        before = set(bpy.data.objects)
+        problems = []
+        for storey in summary["storeys"]:
+            if storey["floor_plan"]:
+                bpy.ops.pstruct.import_floor_plan(filepath=str(self._out / storey["floor_plan"]))
+            for room in storey["rooms"]:
+                planes = self._out / room["folder"] / "planes.json"
+                if planes.exists():
+                    bpy.ops.pstruct.import_structures(filepath=str(planes))
+                problems += [f"{room['id']}: {room['problem']}"] if room.get("problem") else []
+        for obj in set(bpy.data.objects) - before:
+            if obj.parent is None:
+                obj.matrix_world = placed @ obj.matrix_world
+        self.kept_outputs = (self._out,)
+        rooms = sum(len(storey["rooms"]) for storey in summary["storeys"])
+        message = f"Reconstructed {rooms} rooms on {len(summary['storeys'])} storeys; files in {self._out}"
+        self.report({'WARNING'} if problems else {'INFO'}, "; ".join([*problems, message]))
+        return {'FINISHED'}
+
+
+CLASSES_TO_REGISTER = (PSTRUCT_OT_reconstruct, PSTRUCT_OT_reconstruct_scan)
