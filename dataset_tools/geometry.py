@@ -33,3 +33,13 @@ def triangle_normals_and_areas(triangles: np.ndarray) -> tuple[np.ndarray, np.nd
     doubled = np.linalg.norm(cross, axis=1)
     normals = np.divide(cross, doubled[:, None], out=np.zeros_like(cross), where=doubled[:, None] > 0)
     return normals, doubled / 2.0
+
+
+def surface_spacing(points: np.ndarray) -> float:
+    """Typical spacing of (n, 3) points spread evenly over the sides of their bounding box, in
+    their own units (a room's scan lies on its walls, floor and ceiling); 0 for no points or
+    points on one line."""
+    if len(points) == 0:
+        return 0.0
+    a, b, c = np.ptp(points, axis=0)
+    return float(np.sqrt(2.0 * (a * b + b * c + c * a) / len(points)))

@@ -173,18 +173,22 @@ def read_polygon_mesh(path) -> tuple[np.ndarray, list[list[int]], np.ndarray]:
     return vertices, polygons, labels
 
 
-_POINT = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("semantic_class", "u1")])
+_RGB_FIELDS = [("red", "u1"), ("green", "u1"), ("blue", "u1")]
+_PLY_TYPE = {"<f4": "float", "u1": "uchar"}
 
 
-def write_point_cloud(path, points: np.ndarray, classes: np.ndarray) -> None:
-    """A point cloud with each point's class (`semantic_class`, uchar), atomically. Blender's PLY
-    importer opens it as vertices with a `semantic_class` attribute."""
-    cloud = np.zeros(len(points), dtype=_POINT)
+def write_point_cloud(path, points: np.ndarray, classes: np.ndarray, colors: np.ndarray | None = None) -> None:
+    """A point cloud with each point's class (`semantic_class`, uchar), atomically; with `colors`
+    ((n, 3) uint8 RGB), also red, green, blue (uchar) as scanners write them. Blender's PLY
+    importer opens it as vertices with a `semantic_class` attribute (and colours)."""
+    fields = _XYZ + (_RGB_FIELDS if colors is not None else []) + [("semantic_class", "u1")]
+    cloud = np.zeros(len(points), dtype=fields)
     cloud["x"], cloud["y"], cloud["z"] = np.asarray(points, np.float32).T
+    if colors is not None:
+        cloud["red"], cloud["green"], cloud["blue"] = np.asarray(colors, np.uint8).T
     cloud["semantic_class"] = classes
     _write_binary_ply(path, ["comment permanent-structures scan points", f"element vertex {len(cloud)}",
-                             "property float x", "property float y", "property float z",
-                             "property uchar semantic_class"], cloud)
+                             *[f"property {_PLY_TYPE[kind]} {name}" for name, kind in fields]], cloud)
 
 
 def read_point_cloud(path) -> tuple[np.ndarray, np.ndarray]:
