@@ -38,17 +38,31 @@ def _on_load(*_args):
         palette.refresh_statistics(scene)
 
 
+@persistent
+def _on_undo(*_args):
+    """Recount after undo and redo: an Edit Mode undo restores the labels but not the cached counts."""
+    scene = bpy.context.scene
+    if scene is not None and scene.pstruct.classes:
+        palette.refresh_statistics(scene)
+
+
+HANDLERS = ((bpy.app.handlers.load_post, _on_load), (bpy.app.handlers.undo_post, _on_undo),
+            (bpy.app.handlers.redo_post, _on_undo))
+
+
 def register():
     for cls in CLASSES:
         bpy.utils.register_class(cls)
     palette.register_properties()
     ui.register_menus()
     ui.register_keymaps()
-    bpy.app.handlers.load_post.append(_on_load)
+    for handlers, handler in HANDLERS:
+        handlers.append(handler)
 
 
 def unregister():
-    bpy.app.handlers.load_post.remove(_on_load)
+    for handlers, handler in reversed(HANDLERS):
+        handlers.remove(handler)
     ui.unregister_keymaps()
     ui.unregister_menus()
     palette.unregister_properties()

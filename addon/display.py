@@ -3,10 +3,11 @@
 Solid mode can colour faces by a colour attribute instead of by material; we switch that
 display setting (per 3D view, and for Workbench renders) and make `semantic_color` the active
 colour attribute. Turning the display off goes back to material colours; materials are never
-modified.
+modified. Points (scans, predictions) show their colours through their Geometry Nodes material
+in Material Preview and renders: class colours, or with the display off a scan's own colours.
 """
 
-from . import labels
+from . import labels, structure_objects
 
 
 def apply_color_display(context, show: bool) -> None:
@@ -17,7 +18,8 @@ def apply_color_display(context, show: bool) -> None:
             for space in area.spaces:
                 if space.type == 'VIEW_3D':
                     space.shading.color_type = color_type
-    if show:
-        for obj in labels.label_meshes(context.scene):
-            if obj.data.color_attributes.get(labels.COLOR_ATTRIBUTE) is not None:
-                obj.data.color_attributes.active_color_name = labels.COLOR_ATTRIBUTE
+    for obj in labels.label_meshes(context.scene):
+        if labels.label_domain(obj.data) == 'POINT':
+            structure_objects.show_class_colors(obj, show)
+        elif show and obj.data.color_attributes.get(labels.COLOR_ATTRIBUTE) is not None:
+            obj.data.color_attributes.active_color_name = labels.COLOR_ATTRIBUTE

@@ -1,8 +1,9 @@
-"""Reading and writing the `semantic_class` face attribute, in Object Mode and in Edit Mode.
+"""Reading and writing the `semantic_class` attribute, in Object Mode and in Edit Mode.
 
-Labels live on the mesh as an INT FACE attribute, so Blender itself keeps them through save and
-reload, joining, separating and modifiers. A CORNER colour attribute mirrors them for display in
-Solid mode; it is derived data, rewritten whenever labels change.
+Labels live on the mesh as an INT attribute, so Blender itself keeps them through save and
+reload, joining, separating and modifiers: on the FACE domain of a mesh with faces, on the POINT
+domain of a mesh of vertices only (a scan). A colour attribute mirrors them for display (CORNER
+for faces, POINT for points); it is derived data, rewritten whenever labels change.
 """
 
 import bmesh
@@ -18,8 +19,20 @@ class LabelError(Exception):
     """An object whose labels can't be read or written; the message says how to fix it."""
 
 
-def check_editable(obj) -> None:
-    """Raise LabelError if `obj`'s labels can't be edited (no mesh, no faces, linked, bad attribute)."""
+def label_domain(mesh) -> str:
+    """Where `mesh`'s labels live: 'FACE' when it has faces, 'POINT' when it is vertices only (a scan).
+    In Edit Mode this is the mesh as it was when Edit Mode began."""
+    return 'FACE' if len(mesh.polygons) else 'POINT'
+
+
+def labeled_elements(mesh):
+    """The faces or the vertices of an Object Mode mesh, whichever carry its labels."""
+    return mesh.polygons if label_domain(mesh) == 'FACE' else mesh.vertices
+
+
+def check_editable(obj, faces_only: bool = False) -> None:
+    """Raise LabelError if `obj`'s labels can't be edited (no mesh, nothing to label, linked, bad
+    attribute); with `faces_only`, a mesh without faces can't be edited either."""
     if obj.type != 'MESH':
         raise LabelError(f"'{obj.name}' is a {obj.type.lower()}, not a mesh")
     mesh = obj.data
@@ -27,18 +40,21 @@ def check_editable(obj) -> None:
         source = (obj.library or mesh.library).filepath
         raise LabelError(f"'{obj.name}' is linked from {source} and can't be edited; "
                          "make it local first (Object > Relations > Make Local)")
-    if obj.mode != 'EDIT' and len(mesh.polygons) == 0:
+    if faces_only and len(mesh.polygons) == 0:
         raise LabelError(f"'{obj.name}' has no faces")
+    if obj.mode != 'EDIT' and len(mesh.vertices) == 0:
+        raise LabelError(f"'{obj.name}' has no faces or points")
+    domain = label_domain(mesh)
     attribute = mesh.attributes.get(LABEL_ATTRIBUTE)
-    if attribute is not None and (attribute.data_type != 'INT' or attribute.domain != 'FACE'):
+    if attribute is not None and (attribute.data_type != 'INT' or attribute.domain != domain):
         raise LabelError(f"'{obj.name}' already has a '{LABEL_ATTRIBUTE}' attribute of type "
-                         f"{attribute.data_type} on {attribute.domain}, not INT on FACE; rename or "
+                         f"{attribute.data_type} on {attribute.domain}, not INT on {domain}; rename or "
                          "remove it in Object Data Properties > Attributes")
 
 
 def read_labels(mesh) -> np.ndarray:
-    """(faces,) int32 labels of an Object Mode mesh; zeros when it has no attribute yet."""
-    labels = np.zeros(len(mesh.polygons), dtype=np.int32)
+    """(faces,) or (points,) int32 labels of an Object Mode mesh; zeros when it has no attribute yet."""
+    labels = np.zeros(len(labeled_elements(mesh)), dtype=np.int32)
     attribute = mesh.attributes.get(LABEL_ATTRIBUTE)
     if attribute is not None:
         attribute.data.foreach_get("value", labels)
@@ -46,18 +62,23 @@ def read_labels(mesh) -> np.ndarray:
 
 
 def write_labels(mesh, labels: np.ndarray, palette_colors: np.ndarray) -> None:
-    """Store (faces,) labels on an Object Mode mesh and refresh its class colours."""
-    attribute = mesh.attributes.get(LABEL_ATTRIBUTE) or mesh.attributes.new(LABEL_ATTRIBUTE, 'INT', 'FACE')
+    """Store (faces,) or (points,) labels on an Object Mode mesh and refresh its class colours."""
+    attribute = (mesh.attributes.get(LABEL_ATTRIBUTE)
+                 or mesh.attributes.new(LABEL_ATTRIBUTE, 'INT', label_domain(mesh)))
     attribute.data.foreach_set("value", np.ascontiguousarray(labels, dtype=np.int32))
     write_colors(mesh, labels, palette_colors)
     mesh.update()
 
 
 def write_colors(mesh, labels: np.ndarray, palette_colors: np.ndarray) -> None:
-    """Write the class colour of each face to all its corners (Object Mode mesh)."""
+    """Write the class colour of each face to all its corners, or of each point to it (Object Mode mesh)."""
+    points = label_domain(mesh) == 'POINT'
     colors = mesh.color_attributes.get(COLOR_ATTRIBUTE)
     if colors is None:
-        colors = mesh.color_attributes.new(COLOR_ATTRIBUTE, 'BYTE_COLOR', 'CORNER')
+        colors = mesh.color_attributes.new(COLOR_ATTRIBUTE, 'BYTE_COLOR', 'POINT' if points else 'CORNER')
+    if points:
+        colors.data.foreach_set("color", lookup(palette_colors, labels).ravel())
+        return
     loop_totals = np.zeros(len(mesh.polygons), dtype=np.int32)
     mesh.polygons.foreach_get("loop_total", loop_totals)
     per_corner = np.repeat(lookup(palette_colors, labels), loop_totals, axis=0)
@@ -73,40 +94,54 @@ def lookup(palette_colors: np.ndarray, labels: np.ndarray) -> np.ndarray:
 
 def label_meshes(scene):
     """The scene's mesh objects whose labels can be read (so count in statistics and selections):
-    local data, and no `semantic_class` attribute of another type or domain."""
+    local data, and no `semantic_class` attribute of another type or domain (faces, or points of a scan)."""
     def readable(obj):
         attribute = obj.data.attributes.get(LABEL_ATTRIBUTE)
-        return attribute is None or (attribute.data_type == 'INT' and attribute.domain == 'FACE')
+        return attribute is None or (attribute.data_type == 'INT' and attribute.domain == label_domain(obj.data))
 
     return [obj for obj in scene.objects if obj.type == 'MESH' and obj.data.library is None and readable(obj)]
 
 
 class EditLabels:
-    """Labels of a mesh in Edit Mode, through bmesh, with the colour layer kept in sync."""
+    """Labels of a mesh in Edit Mode, through bmesh, with the colour layer kept in sync: on its faces,
+    or on its vertices when it is a scan (`elements` are whichever carry the labels)."""
 
     def __init__(self, obj):
         self.mesh = obj.data
         self.bm = bmesh.from_edit_mesh(obj.data)
-        self.layer = self.bm.faces.layers.int.get(LABEL_ATTRIBUTE)
+        self.domain = label_domain(obj.data)
+        self.elements = self.bm.faces if self.domain == 'FACE' else self.bm.verts
+        self.layer = self.elements.layers.int.get(LABEL_ATTRIBUTE)
 
-    def get(self, face) -> int:
-        return face[self.layer] if self.layer is not None else UNLABELED
+    def get(self, element) -> int:
+        return element[self.layer] if self.layer is not None else UNLABELED
+
+    def labels(self) -> np.ndarray:
+        """(elements,) int32 labels in bmesh order (the order of the mesh when Edit Mode ends)."""
+        if self.layer is None:
+            return np.zeros(len(self.elements), dtype=np.int32)
+        return np.fromiter((element[self.layer] for element in self.elements), np.int32, len(self.elements))
 
     def assign_selected(self, label: int, palette_colors: np.ndarray) -> int:
-        """Label the selected faces and colour their corners; returns how many were labeled."""
-        if not any(face.select for face in self.bm.faces):
+        """Label the selected faces (colouring their corners) or points (colouring them); returns
+        how many were labeled."""
+        if not any(element.select for element in self.elements):
             return 0
-        # Layers are created before faces are touched: adding a layer invalidates face references.
+        # Layers are created before elements are touched: adding a layer invalidates references.
         if self.layer is None:
-            self.layer = self.bm.faces.layers.int.new(LABEL_ATTRIBUTE)
-        colors = self.bm.loops.layers.color.get(COLOR_ATTRIBUTE) or self.bm.loops.layers.color.new(COLOR_ATTRIBUTE)
+            self.layer = self.elements.layers.int.new(LABEL_ATTRIBUTE)
+        owners = self.bm.loops if self.domain == 'FACE' else self.bm.verts
+        colors = owners.layers.color.get(COLOR_ATTRIBUTE) or owners.layers.color.new(COLOR_ATTRIBUTE)
         rgba = tuple(lookup(palette_colors, np.array([label]))[0])
         count = 0
-        for face in self.bm.faces:
-            if face.select:
-                face[self.layer] = label
-                for loop in face.loops:
-                    loop[colors] = rgba
+        for element in self.elements:
+            if element.select:
+                element[self.layer] = label
+                if self.domain == 'FACE':
+                    for loop in element.loops:
+                        loop[colors] = rgba
+                else:
+                    element[colors] = rgba
                 count += 1
         return count
 
@@ -114,14 +149,19 @@ class EditLabels:
         bmesh.update_edit_mesh(self.mesh, loop_triangles=False, destructive=False)
 
 
+def current_labels(obj) -> np.ndarray:
+    """(faces,) or (points,) labels of a mesh object in Object or Edit Mode."""
+    return EditLabels(obj).labels() if obj.mode == 'EDIT' else read_labels(obj.data)
+
+
 def labels_and_areas(obj) -> tuple[np.ndarray, np.ndarray]:
-    """(faces,) labels and world-space areas of a mesh object in Object or Edit Mode."""
+    """(faces,) labels and world-space areas of a mesh object with faces in Object or Edit Mode."""
     if obj.mode != 'EDIT':
         return read_labels(obj.data), face_areas(obj)
     edit = EditLabels(obj)
     edit.bm.faces.ensure_lookup_table()
     edit.bm.faces.index_update()
-    values = np.array([edit.get(face) for face in edit.bm.faces], dtype=np.int32)
+    values = edit.labels()
     loop_triangles = edit.bm.calc_loop_triangles()
     if not loop_triangles:
         return values, np.zeros(len(values))

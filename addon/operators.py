@@ -1,7 +1,7 @@
 """The pstruct operators: assign, select, hide, auto-label, palette editing, sample room.
 
-Each operator works on Edit Mode faces or Object Mode objects as the artist expects, skips
-objects it can't label with a message saying why, and is undoable.
+Each operator works on Edit Mode faces (or a scan's points) or Object Mode objects as the artist
+expects, skips objects it can't label with a message saying why, and is undoable.
 """
 
 import bpy
@@ -15,7 +15,7 @@ from . import labels, palette
 from .mesh_objects import create_labeled_object
 
 
-def _targets(context, operator, nothing_message):
+def _targets(context, operator, nothing_message, faces_only=False):
     """Objects to work on: those in Edit Mode, or the selected ones in Object Mode. Objects that
     can't be labeled are left out and reported, grouped by reason; with none left, the operator
     reports `nothing_message` with the reasons and the caller cancels."""
@@ -23,7 +23,7 @@ def _targets(context, operator, nothing_message):
     usable, problems = [], []
     for obj in objects:
         try:
-            labels.check_editable(obj)
+            labels.check_editable(obj, faces_only)
             usable.append(obj)
         except labels.LabelError as error:
             problems.append(str(error))
@@ -45,6 +45,12 @@ def _finish(context, operator, message):
     return {'FINISHED'}
 
 
+def _amount(faces, points) -> str:
+    """'3 faces', '5 points', '3 faces and 5 points' or 'no faces or points'."""
+    parts = [f"{count} {name}" for count, name in ((faces, "faces"), (points, "points")) if count]
+    return " and ".join(parts) or "no faces or points"
+
+
 def _class_name(scene, class_id):
     item = palette.find(scene, class_id)
     return item.name if item else ("unlabeled" if class_id == UNLABELED else f"class {class_id}")
@@ -58,7 +64,8 @@ def _class_exists(context, operator, class_id) -> bool:
 
 
 class PSTRUCT_OT_assign_class(bpy.types.Operator):
-    """Label the selected faces (Edit Mode) or all faces of the selected objects (Object Mode)"""
+    """Label the selected faces or scan points (Edit Mode) or all faces and points of the selected
+    objects (Object Mode)"""
 
     bl_idname = "pstruct.assign_class"
     bl_label = "Assign Class"
@@ -69,25 +76,27 @@ class PSTRUCT_OT_assign_class(bpy.types.Operator):
     def execute(self, context):
         if not _class_exists(context, self, self.class_id):
             return {'CANCELLED'}
-        objects = _targets(context, self, "Nothing to label: select mesh objects (or faces in Edit Mode)")
+        objects = _targets(context, self, "Nothing to label: select mesh objects or scans "
+                                          "(or faces or points in Edit Mode)")
         if not objects:
             return {'CANCELLED'}
         colors = palette.palette_colors(context.scene)
-        total = 0
+        totals = {'FACE': 0, 'POINT': 0}
         for obj in objects:
             if obj.mode == 'EDIT':
                 edit = labels.EditLabels(obj)
                 count = edit.assign_selected(self.class_id, colors)
                 if count:
                     edit.commit()
-                total += count
             else:
-                labels.write_labels(obj.data, np.full(len(obj.data.polygons), self.class_id), colors)
-                total += len(obj.data.polygons)
-        if total == 0:
-            self.report({'WARNING'}, "No faces selected")
+                count = len(labels.labeled_elements(obj.data))
+                labels.write_labels(obj.data, np.full(count, self.class_id), colors)
+            totals[labels.label_domain(obj.data)] += count
+        if not any(totals.values()):
+            self.report({'WARNING'}, "No faces or points selected")
             return {'CANCELLED'}
-        return _finish(context, self, f"{total} faces labeled {_class_name(context.scene, self.class_id)}")
+        return _finish(context, self, f"{_amount(totals['FACE'], totals['POINT'])} labeled "
+                                      f"{_class_name(context.scene, self.class_id)}")
 
 
 class _SelectByClass:
@@ -98,32 +107,32 @@ class _SelectByClass:
             return {'CANCELLED'}
         name = _class_name(context.scene, class_id)
         if context.mode == 'EDIT_MESH':
-            count = 0
+            counts = {'FACE': 0, 'POINT': 0}
             for obj in _targets(context, self, "No mesh in Edit Mode can be changed"):
                 edit = labels.EditLabels(obj)
                 if not self.extend:  # deselect first: faces share vertices, select_set(False) on
-                    for face in edit.bm.faces:  # a neighbour after a match would undo the match
-                        face.select_set(False)
-                for face in edit.bm.faces:
-                    if edit.get(face) == class_id and not face.hide:
-                        face.select_set(True)
-                        count += 1
+                    for element in edit.elements:  # a neighbour after a match would undo the match
+                        element.select_set(False)
+                for element in edit.elements:
+                    if edit.get(element) == class_id and not element.hide:
+                        element.select_set(True)
+                        counts[edit.domain] += 1
                 edit.commit()
-            return _finish(context, self, f"{count} {name} faces selected")
+            return _finish(context, self, f"{name}: {_amount(counts['FACE'], counts['POINT'])} selected")
         if not self.extend:
             for obj in context.view_layer.objects:
                 obj.select_set(False)
-        chosen = [obj for obj in labels.label_meshes(context.scene)
-                  if obj.visible_get() and len(obj.data.polygons) and (labels.read_labels(obj.data) == class_id).any()]
+        chosen = [obj for obj in labels.label_meshes(context.scene) if obj.visible_get()
+                  and len(labels.labeled_elements(obj.data)) and (labels.read_labels(obj.data) == class_id).any()]
         for obj in chosen:
             obj.select_set(True)
         if chosen:
             context.view_layer.objects.active = chosen[0]
-        return _finish(context, self, f"{len(chosen)} objects with {name} faces selected")
+        return _finish(context, self, f"{len(chosen)} objects with {name} faces or points selected")
 
 
 class PSTRUCT_OT_select_class(_SelectByClass, bpy.types.Operator):
-    """Select the faces of a class (Edit Mode) or the objects that have such faces (Object Mode)"""
+    """Select the faces or scan points of a class (Edit Mode) or the objects that have some (Object Mode)"""
 
     bl_idname = "pstruct.select_class"
     bl_label = "Select Class"
@@ -136,7 +145,8 @@ class PSTRUCT_OT_select_class(_SelectByClass, bpy.types.Operator):
 
 
 class PSTRUCT_OT_select_unlabeled(_SelectByClass, bpy.types.Operator):
-    """Select the faces that have no class yet (Edit Mode) or the objects that have some (Object Mode)"""
+    """Select the faces or scan points that have no class yet (Edit Mode) or the objects that have
+    some (Object Mode)"""
 
     bl_idname = "pstruct.select_unlabeled"
     bl_label = "Select Unlabeled"
@@ -147,7 +157,8 @@ class PSTRUCT_OT_select_unlabeled(_SelectByClass, bpy.types.Operator):
 
 
 class PSTRUCT_OT_hide_class(bpy.types.Operator):
-    """Hide or reveal a class: its faces in Edit Mode, in Object Mode the objects made only of it"""
+    """Hide or reveal a class: its faces or scan points in Edit Mode, in Object Mode the objects
+    made only of it"""
 
     bl_idname = "pstruct.hide_class"
     bl_label = "Hide Class"
@@ -162,25 +173,26 @@ class PSTRUCT_OT_hide_class(bpy.types.Operator):
             self.report({'ERROR'}, f"No class with id {self.class_id} in the palette")
             return {'CANCELLED'}
         hide = not self.reveal
-        count = 0
         if context.mode == 'EDIT_MESH':
+            counts = {'FACE': 0, 'POINT': 0}
             for obj in _targets(context, self, "No mesh in Edit Mode can be changed"):
                 edit = labels.EditLabels(obj)
-                for face in edit.bm.faces:
-                    if edit.get(face) == self.class_id and face.hide != hide:
-                        face.hide_set(hide)
-                        count += 1
+                for element in edit.elements:
+                    if edit.get(element) == self.class_id and element.hide != hide:
+                        element.hide_set(hide)
+                        counts[edit.domain] += 1
                 edit.commit()
-            what = "faces"
+            what = _amount(counts['FACE'], counts['POINT'])
         else:
+            count = 0
             for obj in labels.label_meshes(context.scene):
-                ids = labels.read_labels(obj.data) if len(obj.data.polygons) else np.zeros(0)
+                ids = labels.read_labels(obj.data)
                 if len(ids) and (ids == self.class_id).all() and obj.hide_get() != hide:
                     obj.hide_set(hide)
                     count += 1
-            what = "objects"
+            what = f"{count} objects"
         item.hidden = hide
-        return _finish(context, self, f"{count} {item.name} {what} {'hidden' if hide else 'revealed'}")
+        return _finish(context, self, f"{item.name}: {what} {'hidden' if hide else 'revealed'}")
 
 
 class PSTRUCT_OT_auto_label(bpy.types.Operator):
@@ -201,7 +213,7 @@ class PSTRUCT_OT_auto_label(bpy.types.Operator):
         return True
 
     def execute(self, context):
-        objects = _targets(context, self, "Nothing to label: select the mesh objects of a room")
+        objects = _targets(context, self, "Nothing to label: select the mesh objects of a room", faces_only=True)
         if not objects:
             return {'CANCELLED'}
         rooms = {}
@@ -260,7 +272,7 @@ class PSTRUCT_OT_add_class(bpy.types.Operator):
 
 
 class PSTRUCT_OT_remove_class(bpy.types.Operator):
-    """Remove the active class if it is one you added and no face uses it"""
+    """Remove the active class if it is one you added and no face or point uses it"""
 
     bl_idname = "pstruct.remove_class"
     bl_label = "Remove Class"
@@ -278,8 +290,9 @@ class PSTRUCT_OT_remove_class(bpy.types.Operator):
                                    "renamed and recoloured but not removed")
             return {'CANCELLED'}
         palette.refresh_statistics(context.scene)
-        if item.face_count:
-            self.report({'ERROR'}, f"{item.face_count} faces use '{item.name}'; relabel them first")
+        if item.face_count or item.point_count:
+            self.report({'ERROR'}, f"{_amount(item.face_count, item.point_count)} use '{item.name}'; "
+                                   "relabel them first")
             return {'CANCELLED'}
         classes.remove(settings.active_index)
         settings.active_index = min(settings.active_index, len(classes) - 1)
@@ -287,7 +300,7 @@ class PSTRUCT_OT_remove_class(bpy.types.Operator):
 
 
 class PSTRUCT_OT_refresh(bpy.types.Operator):
-    """Recount faces and area per class over the scene's meshes"""
+    """Recount faces and area per class over the scene's meshes, and points over its scans"""
 
     bl_idname = "pstruct.refresh"
     bl_label = "Refresh Counts"

@@ -1,8 +1,9 @@
 """The class palette stored in the .blend: the default class table plus the artist's own classes.
 
 Default ids 0-8 come from dataset_tools.classes and are never renumbered; an artist may rename
-or recolour them and add classes with ids from 9 up. Face counts and areas are cached on the
-palette items, refreshed by every pstruct operator and by the Refresh button.
+or recolour them and add classes with ids from 9 up. Face counts and areas (of meshes) and point
+counts (of scans) are cached on the palette items, refreshed by every pstruct operator and by the
+Refresh button.
 """
 
 import bpy
@@ -38,16 +39,20 @@ class PSTRUCT_PG_class(PropertyGroup):
     hidden: BoolProperty(name="Hidden", description="Faces of this class are hidden")
     face_count: IntProperty(name="Faces")
     area: FloatProperty(name="Area", unit='AREA')
+    point_count: IntProperty(name="Points", description="Points of scans with this class")
 
 
 class PSTRUCT_PG_settings(PropertyGroup):
     classes: CollectionProperty(type=PSTRUCT_PG_class)
     active_index: IntProperty(name="Active class", default=1)
     show_colors: BoolProperty(name="Show class colours", update=_on_show_colors,
-                              description="Show faces in their class colours in Solid mode "
-                                          "(materials are kept; turn off to see them again)")
+                              description="Show faces in their class colours in Solid mode, and scans' points "
+                                          "in Material Preview (materials and a scan's own colours are kept; "
+                                          "turn off to see them again)")
     unlabeled_faces: IntProperty(name="Unlabeled faces")
     unlabeled_area: FloatProperty(name="Unlabeled area", unit='AREA')
+    unlabeled_points: IntProperty(name="Unlabeled points")
+    scan_points: IntProperty(name="Scan points", description="Points of all scans in the scene, labeled or not")
 
 
 CLASSES_TO_REGISTER = (PSTRUCT_PG_class, PSTRUCT_PG_settings)
@@ -103,27 +108,38 @@ def find(scene, class_id: int):
 
 
 def refresh_statistics(scene) -> None:
-    """Recount faces and world-space area per class over the scene's meshes."""
+    """Recount faces and world-space area per class over the scene's meshes, and points over its scans."""
     palette = ensure_palette(scene)
     size = max(item.class_id for item in palette) + 1
-    counts = np.zeros(size + 1, dtype=np.int64)
+    counts, points = np.zeros(size + 1, dtype=np.int64), np.zeros(size + 1, dtype=np.int64)
     areas = np.zeros(size + 1, dtype=np.float64)
     for obj in labels.label_meshes(scene):
+        if labels.label_domain(obj.data) == 'POINT':
+            points += np.bincount(_bins(labels.current_labels(obj), size), minlength=size + 1)
+            continue
         ids, face_areas = labels.labels_and_areas(obj)
-        ids = np.where((ids >= 0) & (ids < size), ids, size)  # unknown ids are counted apart
+        ids = _bins(ids, size)
         counts += np.bincount(ids, minlength=size + 1)
         areas += np.bincount(ids, weights=face_areas, minlength=size + 1)
     for item in palette:
         item.face_count, item.area = int(counts[item.class_id]), float(areas[item.class_id])
+        item.point_count = int(points[item.class_id])
     scene.pstruct.unlabeled_faces = int(counts[UNLABELED])
     scene.pstruct.unlabeled_area = float(areas[UNLABELED])
+    scene.pstruct.unlabeled_points = int(points[UNLABELED])
+    scene.pstruct.scan_points = int(points.sum())
+
+
+def _bins(ids: np.ndarray, size: int) -> np.ndarray:
+    """Class ids as bins of a count over `size` ids; unknown ids are counted apart, in bin `size`."""
+    return np.where((ids >= 0) & (ids < size), ids, size)
 
 
 def recolor_scene(scene) -> None:
-    """Rewrite the class colours of every labeled Object Mode mesh (after a palette recolour)."""
+    """Rewrite the class colours of every labeled Object Mode mesh and scan (after a palette recolour)."""
     colors = palette_colors(scene)
     for obj in labels.label_meshes(scene):
         mesh = obj.data
-        if obj.mode == 'OBJECT' and mesh.attributes.get(labels.LABEL_ATTRIBUTE) is not None and len(mesh.polygons):
+        if obj.mode == 'OBJECT' and mesh.attributes.get(labels.LABEL_ATTRIBUTE) is not None and len(mesh.vertices):
             labels.write_colors(mesh, labels.read_labels(mesh), colors)
             mesh.update()

@@ -59,8 +59,9 @@ class PSTRUCT_OT_import_prediction(bpy.types.Operator, ImportHelper):
             return {'CANCELLED'}
         palette.ensure_palette(context.scene)
         name = path.stem
-        obj = structure_objects.create_points_object(name, centres, classes, voxel_size,
+        obj = structure_objects.create_points_object(name, centres, classes, voxel_size / 2,
                                                      palette.palette_colors(context.scene), context.scene.collection)
+        palette.refresh_statistics(context.scene)
         self.report({'INFO'}, f"Imported {len(centres)} labeled points as '{obj.name}'")
         return {'FINISHED'}
 

@@ -2,7 +2,7 @@
 
 import bpy
 
-from . import palette
+from . import labels, palette
 
 PIE_KEY = {'type': 'L', 'value': 'PRESS', 'shift': True, 'alt': True}  # Shift+Alt+L: "label"
 
@@ -11,8 +11,16 @@ def _area_text(area: float) -> str:
     return f"{area:.1f} m²" if area < 1000 else f"{area:.0f} m²"
 
 
+def _points_text(count: int) -> str:
+    """A scan's point count short enough for a list row: 950, 45.2k, 1.85M."""
+    if count < 10_000:
+        return f"{count}"
+    return f"{count / 1000:.1f}k" if count < 1_000_000 else f"{count / 1_000_000:.2f}M"
+
+
 class PSTRUCT_UL_classes(bpy.types.UIList):
-    """Palette rows: swatch, name, face count, area, and an eye to hide or reveal the class."""
+    """Palette rows: swatch, name, face count, area, point count (when the scene has scans), and an
+    eye to hide or reveal the class."""
 
     def draw_item(self, context, layout, data, item, icon, active_data, active_propname, index):
         row = layout.row(align=True)
@@ -22,6 +30,8 @@ class PSTRUCT_UL_classes(bpy.types.UIList):
         row.prop(item, "name", text="", emboss=False)
         row.label(text=f"{item.face_count}")
         row.label(text=_area_text(item.area))
+        if data.scan_points:
+            row.label(text=f"{_points_text(item.point_count)} pts")
         eye = row.operator("pstruct.hide_class", text="", emboss=False,
                            icon='HIDE_ON' if item.hidden else 'HIDE_OFF')
         eye.class_id, eye.reveal = item.class_id, item.hidden
@@ -51,13 +61,17 @@ class PSTRUCT_PT_palette(bpy.types.Panel):
         active = settings.classes[settings.active_index] if 0 <= settings.active_index < len(settings.classes) else None
         if active is not None:
             edit = context.mode == 'EDIT_MESH'
+            scan = context.edit_object if edit else None
+            points = scan is not None and labels.label_domain(scan.data) == 'POINT'
             row = layout.row(align=True)
-            row.operator("pstruct.assign_class",
-                         text="Assign to Faces" if edit else "Assign to Objects").class_id = active.class_id
+            row.operator("pstruct.assign_class", text="Assign to Points" if points else
+                         "Assign to Faces" if edit else "Assign to Objects").class_id = active.class_id
             row.operator("pstruct.select_class", text="Select").class_id = active.class_id
         row = layout.row(align=True)
-        row.operator("pstruct.select_unlabeled",
-                     text=f"Select Unlabeled ({settings.unlabeled_faces} faces, {_area_text(settings.unlabeled_area)})")
+        unlabeled = f"{settings.unlabeled_faces} faces, {_area_text(settings.unlabeled_area)}"
+        if settings.scan_points:
+            unlabeled += f", {_points_text(settings.unlabeled_points)} points"
+        row.operator("pstruct.select_unlabeled", text=f"Select Unlabeled ({unlabeled})")
         layout.operator("pstruct.auto_label", icon='SHADERFX')
         layout.prop(settings, "show_colors")
         row = layout.row(align=True)
@@ -93,7 +107,7 @@ class PSTRUCT_MT_class_pie(bpy.types.Menu):
 
 
 class PSTRUCT_MT_class_menu(bpy.types.Menu):
-    """The palette as a submenu of Object and Face menus."""
+    """The palette as a submenu of the Object, Face and Vertex menus."""
 
     bl_label = "Semantic Class"
     bl_idname = "PSTRUCT_MT_class_menu"
@@ -111,7 +125,7 @@ def _draw_menu_entry(self, context):
     self.layout.menu(PSTRUCT_MT_class_menu.bl_idname)
 
 
-MENUS = ("VIEW3D_MT_object", "VIEW3D_MT_edit_mesh_faces")
+MENUS = ("VIEW3D_MT_object", "VIEW3D_MT_edit_mesh_faces", "VIEW3D_MT_edit_mesh_vertices")
 
 CLASSES_TO_REGISTER = (PSTRUCT_UL_classes, PSTRUCT_PT_palette, PSTRUCT_MT_class_pie, PSTRUCT_MT_class_menu)
 

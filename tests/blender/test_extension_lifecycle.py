@@ -18,7 +18,9 @@ def blender_state():
         "keymap_items": sorted((km.name, item.idname, getattr(item.properties, "name", ""))
                                for km in keyconfig.keymaps for item in km.keymap_items),
         "menu_draw_functions": {name: len(getattr(getattr(bpy.types, name).draw, "_draw_funcs", []))
-                                for name in ("VIEW3D_MT_object", "VIEW3D_MT_edit_mesh_faces")},
+                                for name in ("VIEW3D_MT_object", "VIEW3D_MT_edit_mesh_faces",
+                                             "VIEW3D_MT_edit_mesh_vertices", "TOPBAR_MT_file_import",
+                                             "TOPBAR_MT_file_export")},
     }
 
 
