@@ -15,6 +15,7 @@ from . import (
     operators,
     palette,
     reconstruct_operator,
+    scan_operators,
     structure_operators,
     toolkit_process,
     ui,
@@ -22,8 +23,9 @@ from . import (
 
 CLASSES = (palette.CLASSES_TO_REGISTER + operators.CLASSES_TO_REGISTER + house_operators.CLASSES_TO_REGISTER
            + toolkit_process.CLASSES_TO_REGISTER + dataset_operator.CLASSES_TO_REGISTER
-           + structure_operators.CLASSES_TO_REGISTER + floor_plan_operator.CLASSES_TO_REGISTER
-           + reconstruct_operator.CLASSES_TO_REGISTER + ui.CLASSES_TO_REGISTER)
+           + structure_operators.CLASSES_TO_REGISTER + scan_operators.CLASSES_TO_REGISTER
+           + floor_plan_operator.CLASSES_TO_REGISTER + reconstruct_operator.CLASSES_TO_REGISTER
+           + ui.CLASSES_TO_REGISTER)
 
 
 @persistent

@@ -79,6 +79,9 @@ class PSTRUCT_PT_palette(bpy.types.Panel):
         row.operator("pstruct.import_structures", text="", icon='IMPORT')
         row.operator("pstruct.export_structures", text="", icon='EXPORT')
         layout.operator("pstruct.import_floor_plan", icon='HOME')
+        row = layout.row(align=True)
+        row.operator("pstruct.import_scan", icon='OUTLINER_OB_POINTCLOUD')
+        row.operator("pstruct.export_labeled_scan", text="", icon='EXPORT')
 
         if active is not None:
             header, body = layout.panel("pstruct_class_details", default_closed=True)
@@ -134,10 +137,12 @@ def _draw_import(self, context):
     self.layout.operator("pstruct.import_prediction", text="Labeled Prediction (.npz, .ply)")
     self.layout.operator("pstruct.import_structures", text="Permanent Structures (planes.json)")
     self.layout.operator("pstruct.import_floor_plan", text="Floor Plan (floor_plan.json)")
+    self.layout.operator("pstruct.import_scan", text="Scan (PLY, LAS, E57, PCD, XYZ)")
 
 
 def _draw_export(self, context):
     self.layout.operator("pstruct.export_structures", text="Permanent Structures (planes.json)")
+    self.layout.operator("pstruct.export_labeled_scan", text="Labeled Scan (.ply)")
 
 
 FILE_MENUS = (("TOPBAR_MT_file_import", _draw_import), ("TOPBAR_MT_file_export", _draw_export))
