@@ -1,16 +1,21 @@
 # Two set-up commands for people (README): `make demo` and `make test`; for the edit loop,
 # `make test-fast` (the pure tests that are not marked slow) and `make lint` (ruff).
 # Environments are created on first use and reinstalled only when their requirements change,
-# so running a target twice installs nothing the second time.
+# so running a target twice installs nothing the second time. The wheels the extension zip carries
+# (blender_manifest.toml lists them) are downloaded from PyPI into wheels/ by `make wheels`, which
+# fetches only the ones not there yet, so each is downloaded once.
 PYTHON ?= python3.11
 VENV := .venv
 VENV42 := .venv-blender42
 PY := $(VENV)/bin/python
 PY42 := $(VENV42)/bin/python
 
-.PHONY: install test test-fast lint demo package clean
+.PHONY: install wheels test test-fast lint demo package clean
 
-install: $(VENV)/.installed
+install: $(VENV)/.installed wheels
+
+wheels: $(VENV)/.installed
+	$(PY) -m tools.wheels
 
 $(VENV)/.installed: requirements.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -22,10 +27,10 @@ $(VENV42)/.installed: requirements-blender42.txt
 	$(PY42) -m pip install --quiet -r requirements-blender42.txt
 	touch $@
 
-package: $(VENV)/.installed
+package: $(VENV)/.installed wheels
 	$(PY) -m tools.extension build --out dist
 
-test: $(VENV)/.installed $(VENV42)/.installed
+test: $(VENV)/.installed $(VENV42)/.installed wheels
 	$(PY) -m pytest tests
 	$(PY42) -m pytest tests/blender
 
@@ -35,7 +40,7 @@ test-fast: $(VENV)/.installed
 lint: $(VENV)/.installed
 	$(PY) -m ruff check .
 
-demo: $(VENV)/.installed
+demo: $(VENV)/.installed wheels
 	$(PY) -m demo
 
 clean:

@@ -7,19 +7,19 @@ Blender configuration is never touched. Used by the Blender tests and by the dem
 import os
 from pathlib import Path
 
-from .extension import build
+from .extension import build_for_this_system
 
 EXTENSION_MODULE = "bl_ext.user_default.permanent_structures"
 
 
 def start(user_dir: Path, dist_dir: Path):
-    """Import bpy with `user_dir` as Blender's user resources, build the extension zip into
-    `dist_dir`, install and enable it. Returns the bpy module. Call once per process: bpy reads
-    BLENDER_USER_RESOURCES when it is first imported."""
+    """Import bpy with `user_dir` as Blender's user resources, build the extension zips into
+    `dist_dir`, install and enable this system's one. Returns the bpy module. Call once per
+    process: bpy reads BLENDER_USER_RESOURCES when it is first imported."""
     user_dir = Path(user_dir).resolve()
     user_dir.mkdir(parents=True, exist_ok=True)
     os.environ["BLENDER_USER_RESOURCES"] = str(user_dir)
-    zip_path = build(dist_dir)
+    zip_path = build_for_this_system(dist_dir)
     import bpy
 
     result = bpy.ops.extensions.package_install_files(

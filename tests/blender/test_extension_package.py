@@ -1,24 +1,47 @@
-"""The extension zip: built and validated by Blender's own tool, holding only what Blender needs."""
+"""The extension zips: built and validated by Blender's own tool, one per platform, each holding only
+what Blender needs there (the add-on, the toolkit and that platform's wheels)."""
 
+import shutil
 import tomllib
 import zipfile
 from pathlib import Path
 
-from tools import extension
+import pytest
+
+from tools import extension, wheels
 
 ROOT = Path(__file__).resolve().parents[2]
+# The wheels each platform's zip carries; PyPI has no pye57 0.4.19 wheel for Intel Macs.
+PLATFORM_WHEELS = {
+    "linux-x64": {"laspy", "lazrs", "pye57", "pyquaternion"},
+    "windows-x64": {"laspy", "lazrs", "pye57", "pyquaternion"},
+    "macos-arm64": {"laspy", "lazrs", "pye57", "pyquaternion"},
+    "macos-x64": {"laspy", "lazrs", "pyquaternion"},
+}
 
 
 def test_manifest_validates_with_blenders_tool():
     extension.validate()  # raises with Blender's message if invalid
 
 
-def test_zip_holds_only_the_addon_and_the_toolkit(tmp_path):
-    names = zipfile.ZipFile(extension.build(tmp_path)).namelist()
-    tops = {name.split("/")[0] for name in names}
-    assert tops == {"__init__.py", "blender_manifest.toml", "LICENSE", "addon", "dataset_tools"}
-    assert not [n for n in names if "__pycache__" in n or n.endswith(".pyc")]
-    assert "addon/operators.py" in names and "dataset_tools/classes.py" in names
+def test_each_platforms_zip_holds_the_addon_the_toolkit_and_its_own_wheels(tmp_path):
+    zips = extension.build(tmp_path)
+    assert set(zips) == set(PLATFORM_WHEELS)
+    for platform, zip_path in zips.items():
+        names = zipfile.ZipFile(zip_path).namelist()
+        tops = {name.split("/")[0] for name in names}
+        assert tops == {"__init__.py", "blender_manifest.toml", "LICENSE", "addon", "dataset_tools", "wheels"}
+        assert not [n for n in names if "__pycache__" in n or n.endswith(".pyc")]
+        assert "addon/operators.py" in names and "dataset_tools/classes.py" in names
+        shipped = [Path(n).name for n in names if n.startswith("wheels/")]
+        assert {name.split("-")[0] for name in shipped} == PLATFORM_WHEELS[platform], platform
+        assert len(shipped) == len(PLATFORM_WHEELS[platform]), f"{platform}: one wheel per module"
+
+
+def test_a_missing_wheel_stops_the_build_naming_the_command_that_fetches_it(tmp_path):
+    shutil.copy(ROOT / "blender_manifest.toml", tmp_path)  # a checkout whose wheels/ was never filled
+    with pytest.raises(SystemExit, match=r"wheel\(s\) that blender_manifest.toml lists are missing.*make wheels"):
+        wheels.require(tmp_path)
 
 
 def test_manifest_targets_4_2_and_declares_only_file_access():
