@@ -30,7 +30,7 @@ def require(root: Path = ROOT) -> None:
     """Refuse to build a zip that would lack a wheel: Blender would install an extension whose
     readers fail on their first LAS, LAZ or E57 file."""
     if absent := missing(root):
-        names = ", ".join(wheel.name for wheel in absent)
+        names = ", ".join(wheel.name for wheel in absent[:2]) + (f" and {len(absent) - 2} more" if absent[2:] else "")
         raise SystemExit(f"{root / 'wheels'}: {len(absent)} wheel(s) that {MANIFEST} lists are missing "
                          f"({names}); run `make wheels` to download them from PyPI")
 
