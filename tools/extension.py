@@ -46,11 +46,12 @@ def this_platform() -> str:
     return f"{system}-{machine}"
 
 
-def validate() -> str:
-    """Validate the manifest and source tree; raises RuntimeError with Blender's message, or
-    SystemExit naming the command that fetches the wheels when some are missing."""
-    wheels.require()
-    return _run("validate", str(ROOT))
+def validate(source: Path = ROOT) -> str:
+    """Validate a source tree's manifest, or a built zip; raises RuntimeError with Blender's message,
+    or SystemExit naming the command that fetches the wheels when a source tree lacks some."""
+    if Path(source).is_dir():
+        wheels.require(Path(source))
+    return _run("validate", str(source))
 
 
 def build(out_dir: Path) -> dict[str, Path]:

@@ -36,6 +36,7 @@ def test_each_platforms_zip_holds_the_addon_the_toolkit_and_its_own_wheels(tmp_p
         shipped = [Path(n).name for n in names if n.startswith("wheels/")]
         assert {name.split("-")[0] for name in shipped} == PLATFORM_WHEELS[platform], platform
         assert len(shipped) == len(PLATFORM_WHEELS[platform]), f"{platform}: one wheel per module"
+        extension.validate(zip_path)
 
 
 def test_a_missing_wheel_stops_the_build_naming_the_command_that_fetches_it(tmp_path):
