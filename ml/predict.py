@@ -1,9 +1,10 @@
 """`python -m ml predict`: complete and label a room from a dataset record or a raw point cloud.
 
-A point cloud (PLY with x, y, z vertices, or XYZ text) is voxelized and encoded with exactly the
-export's code (dataset_tools.dataset.grids). Writes the labeled grids (npz; the completion network
-completes every level, the voxel CNN labels the finest), the occupied voxel centres of the
-finest level with their classes (PLY, opens in Blender) and a top-down PNG.
+A scan file (dataset_tools.formats.scans: PLY, LAS/LAZ, E57, PCD or XYZ text) is voxelized and
+encoded with exactly the export's code (dataset_tools.dataset.grids). Writes the labeled grids
+(npz; the completion network completes every level, the voxel CNN labels the finest), the
+occupied voxel centres of the finest level with their classes (PLY, opens in Blender) and a
+top-down PNG.
 """
 
 from pathlib import Path
@@ -12,7 +13,7 @@ import numpy as np
 
 from dataset_tools.files import atomic_path, check_output, refuse_overwrite
 from dataset_tools.formats.ply import write_point_cloud
-from dataset_tools.formats.point_clouds import read_scan
+from dataset_tools.formats.scans import check_scan_size, read_scan_file
 
 from . import checkpoints
 from .completion.inference import DEFAULT_BUDGET, TURNS
@@ -39,7 +40,9 @@ def predict(source, checkpoint, out, budget: int = DEFAULT_BUDGET, turns: int = 
     if record:
         labels = network.label_record(model, source, budget, turns, "ftdf")
     else:
-        labels = network.label_points(model, read_scan(source)[0], name, budget, turns)
+        scan = read_scan_file(source)
+        check_scan_size(scan.points, source)
+        labels = network.label_points(model, scan.points, name, budget, turns)
     return write_prediction(files, labels)
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from scan_files import COLOURS, POINTS, X_QUARTER_TURN, write_e57, write_las, write_pcd, write_ply, write_text
 
 from dataset_tools.classes import FLOOR, WALL
 from dataset_tools.dataset.grids import level_specs, scan_fields, surface_channel, target_tdf
@@ -32,8 +33,8 @@ from dataset_tools.formats.ply import (
     write_point_cloud,
     write_polygon_mesh,
 )
-from dataset_tools.formats.point_clouds import read_points
 from dataset_tools.formats.predictions import read_prediction
+from dataset_tools.formats.scans import read_scan_file
 from dataset_tools.formats.structures import planes_from_faces, read_planes_json, write_planes_json
 from dataset_tools.formats.trajectories import read_trajectory, write_trajectory
 from dataset_tools.houses.files import read_house_json, read_room, write_house
@@ -122,6 +123,20 @@ def bundle_dump(path: Path):
     return dump
 
 
+def scan_files(root: Path) -> dict:
+    """A scan file of each format read_scan_file reads, written by other tools or by hand."""
+    csv = [",".join(f"{value:g}" for value in (*point, *colour)) for point, colour in zip(POINTS, COLOURS)]
+    pts = [" ".join(f"{value:g}" for value in (*point, -300, *colour)) for point, colour in zip(POINTS, COLOURS)]
+    files = {"ply scan": write_ply(root / "big.ply", byte_order=">"), "las": write_las(root / "scan.las"),
+             "laz": write_las(root / "scan.laz"), "csv": write_text(root / "scan.csv", ["x,y,z,r,g,b", *csv]),
+             "pts": write_text(root / "scan.pts", [str(len(pts)), *pts]),
+             "e57": write_e57(root / "scan.e57", [(POINTS[:3], COLOURS[:3], X_QUARTER_TURN, [1.0, 2.0, 3.0], None),
+                                                  (POINTS[3:], COLOURS[3:], [1.0, 0, 0, 0], [0.0, 0, 0], [0, 1, 0])]),
+             **{f"pcd {kind}": write_pcd(root / f"{kind}.pcd", kind)
+                for kind in ("ascii", "binary", "binary_compressed")}}
+    return {name: Kind(path, lambda path=path: read_scan_file(path)) for name, path in files.items()}
+
+
 def valid_files(root: Path) -> dict:
     """One small valid file of each reader under `root`, written by our writers, and how to read it."""
     found = {}
@@ -136,9 +151,10 @@ def valid_files(root: Path) -> dict:
     (root / "ascii.ply").write_text("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
                                     "property float z\nproperty uchar semantic_class\nend_header\n"
                                     "0 0 0 1\n1 0.5 0 6\n0 1 2.25 8\n")
-    found["ascii point cloud"] = Kind(root / "ascii.ply", lambda: read_points(root / "ascii.ply"))
+    found["ascii point cloud"] = Kind(root / "ascii.ply", lambda: read_scan_file(root / "ascii.ply"))
     (root / "scan.xyz").write_text("# x y z\n0 0 0\n1.5 2 3 0.5\n-1 2e-3 4\n")
-    found["xyz"] = Kind(root / "scan.xyz", lambda: read_points(root / "scan.xyz"))
+    found["xyz"] = Kind(root / "scan.xyz", lambda: read_scan_file(root / "scan.xyz"))
+    found.update(scan_files(root))
     for fmt, name in (("tum", "walk.txt"), ("nerf", "transforms.json"), ("colmap", "colmap")):
         write_trajectory(trajectory(), root / name, fmt)
     found["tum"] = Kind(root / "walk.txt", lambda: read_trajectory(root / "walk.txt", "tum", CAMERA))
@@ -194,7 +210,9 @@ def valid_files(root: Path) -> dict:
     return found
 
 
+SCANS = ["ascii point cloud", "xyz", "ply scan", "csv", "pts", "las", "laz", "e57", "pcd ascii", "pcd binary",
+         "pcd binary_compressed"]
 ALL = ["labeled mesh", "polygon mesh", "point cloud", "ascii point cloud", "xyz", "tum", "nerf", "colmap images.txt",
        "colmap cameras.txt", "house.json", "house room mesh", "house trajectory", "planes.json", "floor_plan.json",
-       "prediction", "scene bundle", "dataset.json", "record.json", "grids.npz", "checkpoint"]
+       "prediction", "scene bundle", "dataset.json", "record.json", "grids.npz", "checkpoint", *SCANS[2:]]
 JSON = ["nerf", "house.json", "planes.json", "floor_plan.json", "scene bundle", "dataset.json", "record.json"]

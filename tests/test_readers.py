@@ -8,19 +8,21 @@ import json
 import math
 import struct
 from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from reader_files import Kind, record, same, trajectory, valid_files
+from reader_files import ALL, JSON, SCANS, Kind, record, same, trajectory, valid_files
+from scan_files import lzf_compress
 
 from dataset_tools.dataset.records import ExportSettings, read_record, split_records, write_dataset_json
 from dataset_tools.errors import InputError
 from dataset_tools.formats.bundles import read_bundle_header
 from dataset_tools.formats.floor_plans import read_floor_plan
-from dataset_tools.formats.point_clouds import read_points
+from dataset_tools.formats.scans import Scan, lzf, read_scan_file
 from dataset_tools.formats.structures import read_planes_json
 from dataset_tools.formats.trajectories import read_trajectory, write_trajectory
 from dataset_tools.scanning.camera import Intrinsics, IntrinsicsError
@@ -35,12 +37,6 @@ FUZZ = {"deadline": None, "derandomize": True, "database": None, "suppress_healt
 @pytest.fixture(scope="module")
 def kinds(tmp_path_factory) -> dict:
     return valid_files(tmp_path_factory.mktemp("readers"))
-
-
-ALL = ["labeled mesh", "polygon mesh", "point cloud", "ascii point cloud", "xyz", "tum", "nerf", "colmap images.txt",
-       "colmap cameras.txt", "house.json", "house room mesh", "house trajectory", "planes.json", "floor_plan.json",
-       "prediction", "scene bundle", "dataset.json", "record.json", "grids.npz", "checkpoint"]
-JSON = ["nerf", "house.json", "planes.json", "floor_plan.json", "scene bundle", "dataset.json", "record.json"]
 
 
 @contextmanager
@@ -183,8 +179,7 @@ NON_FINITE_IN = {
     "house room mesh": lambda data, draw, value: ply_body(data, 16, draw, value),
     "polygon mesh": lambda data, draw, value: ply_body(data, 12, draw, value),
     "point cloud": lambda data, draw, value: ply_body(data, 13, draw, value),
-    "ascii point cloud": lambda data, draw, value: text_number(data, draw, value, b"end_header\n"),
-    "xyz": lambda data, draw, value: text_number(data, draw, value, columns=3), "tum": text_number,
+    "tum": text_number,
     "house trajectory": text_number, "colmap images.txt": text_number, "colmap cameras.txt": text_number,
     "prediction": npz_array, "grids.npz": npz_array,
     "scene bundle": lambda data, draw, value: npz_array(data, draw, value, np.savez), "checkpoint": checkpoint_weight,
@@ -203,13 +198,82 @@ def test_nan_and_infinite_numbers_in_bodies_and_arrays_are_refused(kinds, name, 
         assert outcome(kind) is None
 
 
+def text_point(data: bytes, k: int, j: int, value, after: bytes = b"", skip: int = 0, sep: str = " ") -> bytes:
+    """Coordinate j of point k of a text scan (its line k after `after` and `skip` lines) made `value`."""
+    head, body = data.split(after, 1) if after else (b"", data)
+    lines = body.decode().split("\n")
+    words = lines[skip + k].split(sep)
+    words[j] = str(value)
+    lines[skip + k] = sep.join(words)
+    return head + after + "\n".join(lines).encode()
+
+
+def binary_point(data: bytes, k: int, j: int, value, after: bytes, size: int, fmt: str) -> bytes:
+    at = data.index(after) + len(after) + k * size + j * struct.calcsize(fmt)
+    return data[:at] + struct.pack(fmt, value) + data[at + struct.calcsize(fmt):]
+
+
+def compressed_point(data: bytes, k: int, j: int, value) -> bytes:
+    """The same in a PCD's binary_compressed data: decompressed, changed, compressed again."""
+    at = data.index(b"DATA binary_compressed\n") + 23
+    count, (packed, size) = int(data.split(b"POINTS ")[1].split()[0]), struct.unpack_from("<II", data, at)
+    raw = lzf.decompress(Path("binary_compressed.pcd"), data[at + 8:at + 8 + packed], size)
+    raw[(j * count + k) * 4:(j * count + k + 1) * 4] = struct.pack("<f", value)
+    compressed = lzf_compress(bytes(raw))
+    return data[:at] + struct.pack("<II", len(compressed), len(raw)) + compressed
+
+
+NAN_POINT_IN = {
+    "ascii point cloud": lambda data, k, j, value: text_point(data, k, j, value, b"end_header\n"),
+    "xyz": lambda data, k, j, value: text_point(data, k, j, value, skip=1),
+    "csv": lambda data, k, j, value: text_point(data, k, j, value, skip=1, sep=","),
+    "pts": lambda data, k, j, value: text_point(data, k, j, value, skip=1),
+    "pcd ascii": lambda data, k, j, value: text_point(data, k, j, value, b"DATA ascii\n"),
+    "ply scan": lambda data, k, j, value: binary_point(data, k, j, value, b"end_header\n", 40, ">d"),
+    "pcd binary": lambda data, k, j, value: binary_point(data, k, j, value, b"DATA binary\n", 20, "<f"),
+    "pcd binary_compressed": compressed_point,
+}
+
+
+@pytest.mark.parametrize("name", sorted(NAN_POINT_IN))
+@settings(max_examples=20, **FUZZ)
+@given(data=st.data(), value=NON_FINITE)
+def test_a_nan_or_infinite_coordinate_of_a_scan_drops_its_point_with_its_colour_and_class(kinds, name, data, value):
+    """Scans (organized PCD and E57 clouds above all) mark the cells without a return so: the
+    point is left out, the others read as written."""
+    kind, truth = kinds[name], kinds[name].truth
+    k, j = data.draw(st.integers(0, len(truth.points) - 1)), data.draw(st.integers(0, 2))
+    with changed(kind) as write:
+        write(NAN_POINT_IN[name](kind.file.read_bytes(), k, j, value))
+        result = outcome(kind)
+    keep = np.arange(len(truth.points)) != k
+    assert same(result, Scan(truth.points[keep], *(None if values is None else values[keep]
+                                                   for values in (truth.colors, truth.classes)), truth.path))
+    assert set(NAN_POINT_IN) | {"las", "laz", "e57"} == set(SCANS)  # LAS holds integers; E57 has invalid states
+
+
+@pytest.mark.parametrize("name", SCANS)
+@settings(max_examples=40, **FUZZ)
+@given(data=st.data())
+def test_scans_with_bytes_changed_in_place_are_refused_or_read(kinds, name, data):
+    """Corruption that keeps the length (a flipped bit on a disk, a bad copy): headers, LZF
+    streams, LAZ chunks and E57 pages with wrong bytes at their places."""
+    kind = kinds[name]
+    changed_bytes = bytearray(kind.file.read_bytes())
+    for _ in range(data.draw(st.integers(1, 4))):
+        changed_bytes[data.draw(st.integers(0, len(changed_bytes) - 1))] = data.draw(st.integers(0, 255))
+    with changed(kind) as write:
+        write(bytes(changed_bytes))
+        outcome(kind)
+
+
 POSE = "0 0 1.5 0 0 0 1"  # tx ty tz qx qy qz qw of a TUM line
 
 
 def test_the_surveys_text_files_name_the_line(tmp_path):
     (tmp_path / "scan.xyz").write_text("0.5 1.0\n2.0 3.0\n")  # two columns: no z
     with pytest.raises(InputError, match=r"scan.xyz:1: '0.5 1.0' does not start with three numbers; an XYZ file"):
-        read_points(tmp_path / "scan.xyz")
+        read_scan_file(tmp_path / "scan.xyz")
     (tmp_path / "walk.txt").write_text(f"# t pose\n1.0 {POSE}\n2.0 {POSE}\n1.5 {POSE}\n")
     with pytest.raises(InputError, match=r"walk.txt:4: timestamp 1.5 is not after line 3's 2.0; poses must run "
                                          r"forward in time \(sort the lines by timestamp\)"):
@@ -221,7 +285,7 @@ def test_the_surveys_text_files_name_the_line(tmp_path):
                                        b"property float y\nproperty float z\nend_header\n" + bytes(20))
     with pytest.raises(InputError, match=r"cut.ply: 20 bytes of data where the header's 2 vertices need 24; the file "
                                          "is truncated"):
-        read_points(tmp_path / "cut.ply")
+        read_scan_file(tmp_path / "cut.ply")
 
 
 def test_trajectories_out_of_time_order_or_with_impossible_cameras_are_refused(tmp_path):

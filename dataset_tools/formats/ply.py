@@ -59,16 +59,17 @@ _TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "<i
           "float32": "<f4", "double": "<f8", "float64": "<f8"}
 
 
-def _read_header(path: Path) -> tuple[bytes, str, list, int]:
+def _read_header(path: Path, error=PlyError) -> tuple[bytes, str, list, int]:
     """(file bytes, format, elements [(name, count, properties)], offset of the body) of a PLY
-    file; a property is (name, type) or, for a list, (name, ("list", count type, item type))."""
-    data = read_bytes(path, PlyError)
+    file; a property is (name, type) or, for a list, (name, ("list", count type, item type)).
+    Refused as `error`."""
+    data = read_bytes(path, error)
     end = data.find(b"\nend_header")
     newline = data.find(b"\n", end + 1) if end >= 0 else -1
     if not data.startswith(b"ply") or end < 0:
-        raise PlyError(f"{path}: not a PLY file (no 'ply' ... 'end_header' header)")
+        raise error(f"{path}: not a PLY file (no 'ply' ... 'end_header' header)")
     if newline < 0 or data[end + 1:newline].strip() != b"end_header":
-        raise PlyError(f"{path}: the PLY header ends without a line break after 'end_header'; the file is truncated")
+        raise error(f"{path}: the PLY header ends without a line break after 'end_header'; the file is truncated")
     fmt, elements = None, []
     for number, line in enumerate(data[:end].decode("ascii", errors="replace").splitlines(), start=1):
         words = line.split()
@@ -86,8 +87,8 @@ def _read_header(path: Path) -> tuple[bytes, str, list, int]:
             else:
                 raise ValueError(line)
         except (ValueError, KeyError):
-            raise PlyError(f"{path}: header line {number} '{line.strip()[:60]}' is not a PLY header line "
-                           "(format, element NAME COUNT, property TYPE NAME)") from None
+            raise error(f"{path}: header line {number} '{line.strip()[:60]}' is not a PLY header line "
+                        "(format, element NAME COUNT, property TYPE NAME)") from None
     return data, fmt, elements, newline + 1
 
 
@@ -188,57 +189,91 @@ def write_point_cloud(path, points: np.ndarray, classes: np.ndarray) -> None:
 
 
 def read_point_cloud(path) -> tuple[np.ndarray, np.ndarray]:
-    """(points (n, 3) float64, classes (n,) uint8, zeros if absent) of a binary or ASCII PLY
-    point cloud with x, y, z vertex properties (its first element)."""
+    """(points (n, 3) float64, classes (n,) uint8, zeros if absent) of a PLY point cloud of ours
+    (a record's scan.ply, a prediction's points): x, y, z vertex properties, every one finite."""
     path = Path(path)
-    data, fmt, elements, body_start = _read_header(path)
-    _, count, properties = elements[0] if elements and elements[0][0] == "vertex" else ("", 0, [])
-    names = [name for name, _ in properties]
-    if any(isinstance(kind, tuple) for _, kind in properties):
-        raise PlyError(f"{path}: list properties on vertices are not supported")
-    if not {"x", "y", "z"} <= set(names) or len(set(names)) != len(names):
-        raise PlyError(f"{path}: needs one each of the vertex properties x, y, z in its first element 'vertex' "
-                       f"(found {', '.join(names) or 'none'})")
-    if fmt == "binary_little_endian":
-        dtype = np.dtype(properties)
-        if len(data) - body_start < count * dtype.itemsize:
-            raise PlyError(f"{path}: {len(data) - body_start} bytes of data where the header's {count} vertices "
-                           f"need {count * dtype.itemsize}; the file is truncated")
-        vertices = np.frombuffer(data, dtype, count, offset=body_start)
-        columns = {name: vertices[name] for name in names}
-    elif fmt == "ascii":
-        rows = _ascii_rows(path, data, body_start, count, names)
-        columns = {name: rows[:, k] for k, name in enumerate(names)}
-    else:
-        raise PlyError(f"{path}: PLY format {fmt} is not supported (binary_little_endian or ascii)")
-    points = np.stack([columns["x"], columns["y"], columns["z"]], axis=1).astype(np.float64)
+    columns = read_vertices(path)
+    points = xyz_columns(path, columns)
     finite(points, path, PlyError, "vertex", "remove or fix that point")
-    classes = np.asarray(columns.get("semantic_class", np.zeros(count)), np.float64)
+    if "semantic_class" not in columns:
+        return points, np.zeros(len(points), np.uint8)
+    return points, class_column(path, columns["semantic_class"])
+
+
+def read_vertices(path, error=PlyError) -> dict[str, np.ndarray]:
+    """name -> (count,) array of each property of the 'vertex' element of a PLY file, ASCII or
+    binary of either byte order, in the type its header declares (ASCII: floats, or the declared
+    integer type where every value fits it); earlier elements are skipped. Refused as `error`."""
+    path = Path(path)
+    data, fmt, elements, at = _read_header(path, error)
+    index = next((k for k, (name, _, _) in enumerate(elements) if name == "vertex"), None)
+    _, count, properties = elements[index] if index is not None else ("", 0, [])
+    names = [name for name, _ in properties]
+    if index is None or len(set(names)) != len(names) or any(isinstance(kind, tuple) for _, kind in properties):
+        raise error(f"{path}: no element 'vertex' of single-valued properties, each named once (found "
+                    f"{', '.join(names) or 'none'}); a point cloud's points are the vertices of its PLY file")
+    if fmt == "ascii":
+        rows = _ascii_rows(path, data, at, sum(element[1] for element in elements[:index]), count, names, error)
+        return {name: _fitted(rows[:, k], np.dtype(kind)) for k, (name, kind) in enumerate(properties)}
+    if fmt not in ("binary_little_endian", "binary_big_endian"):
+        raise error(f"{path}: PLY format {fmt} is not supported (ascii, binary_little_endian or binary_big_endian)")
+    for name, earlier, earlier_properties in elements[:index]:
+        if any(isinstance(kind, tuple) for _, kind in earlier_properties):
+            raise error(f"{path}: element '{name}' before the vertices has a list property; write the vertices first")
+        at += earlier * sum(np.dtype(kind).itemsize for _, kind in earlier_properties)
+    dtype = np.dtype(properties).newbyteorder("<" if fmt == "binary_little_endian" else ">")
+    if len(data) - at < count * dtype.itemsize:
+        raise error(f"{path}: {max(len(data) - at, 0)} bytes of data where the header's {count} vertices need "
+                    f"{count * dtype.itemsize}; the file is truncated")
+    vertices = np.frombuffer(data, dtype, count, offset=at)
+    return {name: vertices[name].astype(vertices[name].dtype.newbyteorder("=")) for name in names}
+
+
+def xyz_columns(path: Path, columns: dict, error=PlyError) -> np.ndarray:
+    """(n, 3) float64 of the vertex properties x, y, z, refused when one is missing."""
+    if not {"x", "y", "z"} <= set(columns):
+        raise error(f"{path}: needs the vertex properties x, y, z (found {', '.join(columns) or 'none'})")
+    return np.stack([columns["x"], columns["y"], columns["z"]], axis=1).astype(np.float64)
+
+
+def class_column(path: Path, values: np.ndarray, error=PlyError) -> np.ndarray:
+    """A `semantic_class` vertex property as uint8, refused where a value is no class id."""
+    classes = np.asarray(values, np.float64)
     wrong = ~np.isin(classes, np.arange(256))
     if wrong.any():
-        raise PlyError(f"{path}: vertex {int(np.argmax(wrong))} has semantic_class {classes[wrong][0]:g}, not a class "
-                       "id 0 to 255 (dataset_tools.classes)")
-    return points, classes.astype(np.uint8)
+        raise error(f"{path}: vertex {int(np.argmax(wrong))} has semantic_class {classes[wrong][0]:g}, not a class id "
+                    "0 to 255 (dataset_tools.classes)")
+    return classes.astype(np.uint8)
 
 
-def _ascii_rows(path: Path, data: bytes, body_start: int, count: int, names: list) -> np.ndarray:
-    """(count, len(names)) numbers of the vertex lines of an ASCII PLY, refused naming the line."""
+def _fitted(values: np.ndarray, kind: np.dtype) -> np.ndarray:
+    """An ASCII column in its declared integer type when every value is one of that type."""
+    if kind.kind in "iu" and len(values) and np.isfinite(values).all() and (values == np.round(values)).all() and (
+            np.iinfo(kind).min <= values.min() and values.max() <= np.iinfo(kind).max):
+        return values.astype(kind.newbyteorder("="))
+    return values
+
+
+def _ascii_rows(path: Path, data: bytes, body_start: int, skip: int, count: int, names: list,
+                error=PlyError) -> np.ndarray:
+    """(count, len(names)) numbers of the vertex lines of an ASCII PLY (after `skip` lines of
+    earlier elements), refused naming the line."""
     try:
-        lines = data[body_start:].decode("ascii").splitlines()[:count]
+        lines = data[body_start:].decode("ascii").splitlines()[skip:skip + count]
     except UnicodeDecodeError:
-        raise PlyError(f"{path}: an ASCII PLY whose data holds bytes that are not ASCII text") from None
-    first = data[:body_start].count(b"\n") + 1
+        raise error(f"{path}: an ASCII PLY whose data holds bytes that are not ASCII text") from None
+    first = data[:body_start].count(b"\n") + 1 + skip
     if len(lines) < count:
-        raise PlyError(f"{path}:{first + len(lines)}: {len(lines)} vertex lines where the header promises {count}; "
-                       "the file is truncated")
+        raise error(f"{path}:{first + len(lines)}: {len(lines)} vertex lines where the header promises {count}; "
+                    "the file is truncated")
     try:
         rows = np.loadtxt(lines, ndmin=2, comments=None) if count else np.zeros((0, len(names)))
     except ValueError:
         rows = np.zeros((count, 0))
     if rows.shape != (count, len(names)):
         k = next((k for k, line in enumerate(lines) if not _numbers_line(line, len(names))), 0)
-        raise PlyError(f"{path}:{first + k}: expected {len(names)} numbers ({' '.join(names)}), found "
-                       f"'{lines[k].strip()[:60]}'")
+        raise error(f"{path}:{first + k}: expected {len(names)} numbers ({' '.join(names)}), found "
+                    f"'{lines[k].strip()[:60]}'")
     return rows
 
 

@@ -17,7 +17,7 @@ from dataset_tools.dataset.records import read_record, record_specs
 from dataset_tools.dataset.storeys import Storey, storey_points, storeys
 from dataset_tools.errors import InputError
 from dataset_tools.files import check_output, refuse_overwrite
-from dataset_tools.formats.point_clouds import read_scan
+from dataset_tools.formats.scans import check_scan_size, read_scan_file
 
 from .. import checkpoints
 from ..structures.extract import voxelize
@@ -62,7 +62,9 @@ def predict_floor_plan(source, checkpoint, out, storey: str | None = None, force
                             "rooms": len(plan["rooms"])})
         name = chosen[0].house_id
     else:
-        points, classes = read_scan(source)
+        scan = read_scan_file(source)
+        check_scan_size(scan.points, source)
+        points, classes = scan.points, scan.class_ids()
         item = Storey(source.stem, 0, "", [])
         plan = floor_plan(model, storey_graph(item, extracted_walls(points, classes), (points, classes)))
         openings = opening_groups(*voxelize(points, classes.astype(np.int64), EXTRACTION_VOXEL), EXTRACTION_VOXEL)

@@ -16,8 +16,8 @@ from dataset_tools.dataset.grids import GridSpec, majority_vote
 from dataset_tools.errors import InputError
 from dataset_tools.files import check_output, refuse_overwrite, save_figure
 from dataset_tools.formats.ply import write_polygon_mesh
-from dataset_tools.formats.point_clouds import read_scan
 from dataset_tools.formats.predictions import PredictionError, read_prediction
+from dataset_tools.formats.scans import check_scan_size, read_scan_file
 from dataset_tools.formats.structures import class_name, write_planes_json
 
 from .layout import Layout, LayoutError, build_layout
@@ -42,20 +42,21 @@ class Extraction:
 
 def read_labeled_voxels(path) -> tuple[np.ndarray, np.ndarray, float]:
     """(voxel centres (n, 3), classes (n,), voxel size) of a prediction npz (its finest level)
-    or a point cloud PLY/XYZ (voxelized at VOXEL_SIZE, each voxel its points' majority class)."""
+    or a scan file (SCAN_SUFFIXES: voxelized at VOXEL_SIZE, each voxel its points' majority class)."""
     path = Path(path)
     if not path.is_file():
-        raise ExtractionError(f"{path}: no such file (give a *_prediction.npz from `ml predict` or a .ply point cloud)")
+        raise ExtractionError(f"{path}: no such file (give a *_prediction.npz from `ml predict` or a scan file)")
     if path.suffix == ".npz":
         try:
             return read_prediction(path)
         except PredictionError as error:
             raise ExtractionError(str(error)) from None
     try:
-        points, classes = read_scan(path)
+        scan = read_scan_file(path)
+        check_scan_size(scan.points, path)
     except ValueError as error:
         raise ExtractionError(str(error)) from None
-    return *voxelize(points, classes.astype(np.int64), VOXEL_SIZE), VOXEL_SIZE
+    return *voxelize(scan.points, scan.class_ids().astype(np.int64), VOXEL_SIZE), VOXEL_SIZE
 
 
 def voxelize(points: np.ndarray, classes: np.ndarray, voxel_size: float) -> tuple[np.ndarray, np.ndarray]:
