@@ -1,19 +1,21 @@
-"""`python -m ml predict`: complete and label a room from a dataset record or a raw point cloud.
+"""`python -m ml predict RECORD`: complete and label a dataset record's room (a scan file goes
+through the front end instead: ml.scan_predict).
 
-A point cloud (PLY with x, y, z vertices, or XYZ text) is voxelized and encoded with exactly the
-export's code (dataset_tools.dataset.grids). Writes the labeled grids (npz; the completion network
-completes every level, the voxel CNN labels the finest), the occupied voxel centres of the
-finest level with their classes (PLY, opens in Blender) and a top-down PNG.
+Writes the labeled grids
+(npz; the completion network completes every level, the voxel CNN labels the finest), the
+occupied voxel centres of the finest level with their classes (PLY, opens in Blender) and a
+top-down PNG.
 """
 
 from pathlib import Path
 
 import numpy as np
 
+from dataset_tools.errors import InputError
 from dataset_tools.files import atomic_path, check_output, refuse_overwrite
 from dataset_tools.formats.ply import write_point_cloud
-from dataset_tools.formats.point_clouds import read_scan
 from dataset_tools.formats.predictions import TO_SCAN
+from dataset_tools.formats.scans import SCAN_SUFFIXES
 from dataset_tools.geometry import transform_points
 
 from . import checkpoints
@@ -26,22 +28,20 @@ SUFFIXES = (".npz", ".ply", ".png")  # of the prediction's files, <name>_predict
 
 
 def predict(source, checkpoint, out, budget: int = DEFAULT_BUDGET, turns: int = TURNS, force: bool = False) -> dict:
-    """{"voxels": occupied voxels predicted, "npz": the prediction file}; `source` a record folder
-    or a point cloud file. The checkpoint and `out` are checked before the source is read, and
+    """{"voxels": occupied voxels predicted, "npz": the prediction file} of the record folder
+    `source`. The checkpoint and `out` are checked before the source is read, and
     an earlier prediction of the same name in `out` is replaced only with `force`."""
     source, out = Path(source), Path(out)
     model, _ = checkpoints.load(checkpoint, GRID_LABELERS)
     model.eval()
     check_output(out)
-    record = source.is_dir() and (source / "record.json").exists()
-    name = source.resolve().name if record else source.stem  # a record's folder is named by its id
+    if not (source / "record.json").is_file():
+        raise InputError(f"{source}: neither a dataset record (a folder with record.json) nor a scan file "
+                         f"({', '.join(SCAN_SUFFIXES)})")
+    name = source.resolve().name  # a record's folder is named by its id
     files = [out / f"{name}_prediction{suffix}" for suffix in SUFFIXES]
     refuse_overwrite(files, force)
-    network = NETWORKS[kind_of(model)]
-    if record:
-        labels = network.label_record(model, source, budget, turns, "ftdf")
-    else:
-        labels = network.label_points(model, read_scan(source)[0], name, budget, turns)
+    labels = NETWORKS[kind_of(model)].label_record(model, source, budget, turns, "ftdf")
     return write_prediction(files, labels)
 
 

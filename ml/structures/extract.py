@@ -16,8 +16,8 @@ from dataset_tools.dataset.grids import GridSpec, majority_vote
 from dataset_tools.errors import InputError
 from dataset_tools.files import check_output, refuse_overwrite, save_figure
 from dataset_tools.formats.ply import write_polygon_mesh
-from dataset_tools.formats.point_clouds import read_scan
 from dataset_tools.formats.predictions import PredictionError, read_prediction
+from dataset_tools.formats.scans import check_scan_size, read_scan_file
 from dataset_tools.formats.structures import class_name, write_planes_json
 from dataset_tools.geometry import similarity_scale, transform_plane, transform_points
 
@@ -43,21 +43,22 @@ class Extraction:
 
 def read_labeled_voxels(path) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
     """(voxel centres (n, 3), classes (n,), voxel size, to_scan (4, 4)) of a prediction npz (its
-    finest level, and the matrix into its scan's frame) or a labeled point cloud (voxelized at
-    VOXEL_SIZE, each voxel its points' majority class; read as it is: z up, metres)."""
+    finest level, and the matrix into its scan's frame) or a labeled scan file (SCAN_SUFFIXES:
+    voxelized at VOXEL_SIZE, each voxel its points' majority class; read as it is: z up, metres)."""
     path = Path(path)
     if not path.is_file():
-        raise ExtractionError(f"{path}: no such file (give a *_prediction.npz from `ml predict` or a .ply point cloud)")
+        raise ExtractionError(f"{path}: no such file (give a *_prediction.npz from `ml predict` or a scan file)")
     if path.suffix == ".npz":
         try:
             return read_prediction(path)
         except PredictionError as error:
             raise ExtractionError(str(error)) from None
     try:
-        points, classes = read_scan(path)
+        scan = read_scan_file(path)
+        check_scan_size(scan.points, path)
     except ValueError as error:
         raise ExtractionError(str(error)) from None
-    return *voxelize(points, classes.astype(np.int64), VOXEL_SIZE), VOXEL_SIZE, np.eye(4)
+    return *voxelize(scan.points, scan.class_ids().astype(np.int64), VOXEL_SIZE), VOXEL_SIZE, np.eye(4)
 
 
 def voxelize(points: np.ndarray, classes: np.ndarray, voxel_size: float) -> tuple[np.ndarray, np.ndarray]:
