@@ -19,6 +19,7 @@ from bpy.props import BoolProperty, StringProperty
 from ..dataset_tools.formats.bundles import write_bundle
 from .dataset_gather import gather
 from .house_objects import LAYOUT, room_collections
+from .scan_operators import SOURCE
 from .toolkit_process import ToolkitProcess, toolkit_python
 
 
@@ -110,7 +111,6 @@ class PSTRUCT_OT_reconstruct(ToolkitProcess, bpy.types.Operator):
         return {'FINISHED'}
 
 
-SCAN = "pstruct_scan"  # the object property of an imported scan: its file
 UNITS = [('AUTO', "Find", "Found from the floors' and ceilings' heights")] + [
     (u, u, f"The file's coordinates are in {u}") for u in ("m", "cm", "mm", "in", "ft")]
 AXES = [('AUTO', "Find", "Found from the floors and ceilings")] + [
@@ -138,13 +138,13 @@ class PSTRUCT_OT_reconstruct_scan(ToolkitProcess, bpy.types.Operator):
                                    ".venv/bin/python of a checkout (`make install`): reconstruction needs its torch")
             return None
         scan = context.active_object
-        if scan is None or SCAN not in scan or not Path(scan[SCAN]).is_file():
+        if scan is None or SOURCE not in scan or not Path(scan[SOURCE]).is_file():
             self.report({'ERROR'}, "Make an imported scan active (File > Import > Scan); its file must still be there")
             return None
         self._scan = scan.name
         self._out = self.work_folder() / "out"
         self.progress_title = f"Reconstructing {scan.name}"
-        command = [python, "-m", "ml", "reconstruct", scan[SCAN], "--out", str(self._out)]
+        command = [python, "-m", "ml", "reconstruct", scan[SOURCE], "--out", str(self._out)]
         command += [] if self.units == 'AUTO' else ["--units", self.units]
         command += [] if self.up == 'AUTO' else ["--up", self.up]
         if self.checkpoint:

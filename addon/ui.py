@@ -82,6 +82,7 @@ class PSTRUCT_PT_palette(bpy.types.Panel):
         row = layout.row(align=True)
         row.operator("pstruct.import_scan", icon='OUTLINER_OB_POINTCLOUD')
         row.operator("pstruct.export_labeled_scan", text="", icon='EXPORT')
+        layout.operator("pstruct.reconstruct_scan", icon='MOD_BUILD')
 
         if active is not None:
             header, body = layout.panel("pstruct_class_details", default_closed=True)
