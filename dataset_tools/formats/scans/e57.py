@@ -2,7 +2,7 @@
 spherical, each moved by its pose (rotation quaternion, translation) into the file's common
 frame and merged; colours scaled from their limits to 8 bits when every scan has them; points
 marked invalid (cartesianInvalidState, sphericalInvalidState) skipped. pye57 is imported only
-when such a file is read, so the add-on loads in Blender's Python, which lacks it."""
+when such a file is read, so the add-on loads where it has no wheel (Intel Macs, ARM Linux)."""
 
 from pathlib import Path
 
@@ -23,7 +23,8 @@ def read_e57_scan(path: Path) -> Scan:
     try:
         from pye57 import libe57
     except ImportError:
-        raise PointCloudError(f"{path}: reading .e57 needs the pye57 package; install it with {INSTALL}") from None
+        raise PointCloudError(f"{path}: reading .e57 needs the pye57 package, which has no wheel for this platform "
+                              f"in the extension; in a toolkit Python, install it with {INSTALL}") from None
     errors = (libe57.E57Exception, RuntimeError, ValueError, TypeError, IndexError, OverflowError, MemoryError)
     try:
         image = libe57.ImageFile(str(path), "r")
