@@ -22,6 +22,14 @@ def test_colours_go_between_the_coordinates_and_the_class(tmp_path):
     assert b"red" not in (tmp_path / "plain.ply").read_bytes().split(b"end_header")[0]
 
 
+def test_a_site_far_from_its_origin_keeps_its_millimetres_in_doubles(tmp_path):
+    """Float would move a point 512 km from the origin by up to 3 cm: such clouds are written in double."""
+    points = np.random.default_rng(2).random((50, 3)) * 10 + [512_345.0, 6_100_000.0, 40.0]
+    write_point_cloud(tmp_path / "site.ply", points, np.ones(50, np.uint8))
+    assert b"property double x" in (tmp_path / "site.ply").read_bytes().split(b"end_header")[0]
+    assert np.array_equal(read_point_cloud(tmp_path / "site.ply")[0], points)
+
+
 def test_surface_spacing_of_a_scanned_box():
     rng = np.random.default_rng(1)
     points = rng.random((40_000, 3)) * [5.0, 4.0, 2.5]

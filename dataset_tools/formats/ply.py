@@ -175,16 +175,22 @@ def read_polygon_mesh(path) -> tuple[np.ndarray, list[list[int]], np.ndarray]:
 
 
 _RGB_FIELDS = [("red", "u1"), ("green", "u1"), ("blue", "u1")]
-_PLY_TYPE = {"<f4": "float", "u1": "uchar"}
+_PLY_TYPE = {"<f4": "float", "<f8": "double", "u1": "uchar"}
+SINGLE_ERROR = 1e-6  # of a cloud's extent: the most that storing its coordinates as float may move them
 
 
 def write_point_cloud(path, points: np.ndarray, classes: np.ndarray, colors: np.ndarray | None = None) -> None:
     """A point cloud with each point's class (`semantic_class`, uchar), atomically; with `colors`
     ((n, 3) uint8 RGB), also red, green, blue (uchar) as scanners write them. Blender's PLY
-    importer opens it as vertices with a `semantic_class` attribute (and colours)."""
-    fields = _XYZ + (_RGB_FIELDS if colors is not None else []) + [("semantic_class", "u1")]
+    importer opens it as vertices with a `semantic_class` attribute (and colours). Coordinates are
+    float, or double where float would move them (a site's coordinates far from its origin)."""
+    points = np.asarray(points, np.float64)
+    moved = np.abs(points.astype(np.float32) - points).max(initial=0.0)
+    extent = np.ptp(points, axis=0).max() if len(points) else 0.0
+    xyz = _XYZ if moved <= SINGLE_ERROR * extent else [(name, "<f8") for name, _ in _XYZ]
+    fields = xyz + (_RGB_FIELDS if colors is not None else []) + [("semantic_class", "u1")]
     cloud = np.zeros(len(points), dtype=fields)
-    cloud["x"], cloud["y"], cloud["z"] = np.asarray(points, np.float32).T
+    cloud["x"], cloud["y"], cloud["z"] = points.T
     if colors is not None:
         cloud["red"], cloud["green"], cloud["blue"] = np.asarray(colors, np.uint8).T
     cloud["semantic_class"] = classes
