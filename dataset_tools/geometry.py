@@ -1,6 +1,6 @@
 """The one home of the geometric helpers over numpy arrays that the toolkit, the networks and the
 add-on share: moving points, triangles' normals and areas, polygons' areas and the points they
-contain."""
+contain, normals of voxel centres."""
 
 import numpy as np
 
@@ -33,3 +33,32 @@ def triangle_normals_and_areas(triangles: np.ndarray) -> tuple[np.ndarray, np.nd
     doubled = np.linalg.norm(cross, axis=1)
     normals = np.divide(cross, doubled[:, None], out=np.zeros_like(cross), where=doubled[:, None] > 0)
     return normals, doubled / 2.0
+
+
+def estimate_normals(points: np.ndarray, voxel_size: float, reach: int) -> np.ndarray:
+    """(n, 3) unit normals of voxel centres: the least-variance direction of the occupied voxels
+    within `reach` voxels each way. The points lie on a grid, so the neighbourhoods' moments are
+    box filters over it (separable, a few passes over the grid) instead of a neighbour search."""
+    from scipy.ndimage import uniform_filter  # here: the add-on imports this module in Blender, which has no scipy
+
+    index = np.round((points - points.min(axis=0)) / voxel_size).astype(np.int64)
+    shape = index.max(axis=0) + 1
+    # float32 halves the filters' time; centred coordinates keep it exact enough
+    occupied = np.zeros(tuple(shape), np.float32)
+    occupied[tuple(index.T)] = 1.0
+    size = 2 * reach + 1
+    coordinates = np.indices(occupied.shape, dtype=np.float32) - (shape // 2).astype(np.float32)[:, None, None, None]
+    at = tuple(index.T)
+    moments = {}
+    for a in range(3):
+        weighted = occupied * coordinates[a]
+        moments[a] = uniform_filter(weighted, size, mode="constant")[at].astype(np.float64)
+        for b in range(a, 3):
+            moments[a, b] = uniform_filter(weighted * coordinates[b], size, mode="constant")[at].astype(np.float64)
+    count = uniform_filter(occupied, size, mode="constant")[at].astype(np.float64)
+    mean = np.stack([moments[a] for a in range(3)], axis=1) / count[:, None]
+    covariance = np.empty((len(points), 3, 3), np.float32)  # float32: eigh twice as fast, normals as good
+    for a in range(3):
+        for b in range(a, 3):
+            covariance[:, a, b] = covariance[:, b, a] = moments[a, b] / count - mean[:, a] * mean[:, b]
+    return np.linalg.eigh(covariance)[1][:, :, 0].astype(np.float64)

@@ -11,8 +11,7 @@ frames lie in the walls and the rule cannot tell them apart: they come out as wa
 import numpy as np
 
 from dataset_tools.classes import CEILING, FLOOR, OBJECT, SLANTED_CEILING, WALL
-
-from .planes import estimate_normals
+from dataset_tools.geometry import estimate_normals
 
 FLAT = np.cos(np.radians(10))  # |n_z| above this: horizontal (auto-label's 10 degrees)
 UPRIGHT = np.sin(np.radians(10))  # |n_z| below this: vertical

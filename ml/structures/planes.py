@@ -9,10 +9,11 @@ RANSAC), scored for many hypotheses at once as one matrix product.
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.ndimage import binary_erosion, uniform_filter
+from scipy.ndimage import binary_erosion
 
 from dataset_tools.classes import CEILING, FLOOR, SLANTED_CEILING, UNLABELED, WALL
 from dataset_tools.formats.structures import plane_kind
+from dataset_tools.geometry import estimate_normals
 
 UP = np.array([0.0, 0.0, 1.0])
 
@@ -48,33 +49,6 @@ class Plane:
     def kind(self) -> str:
         """horizontal, vertical or slanted (exact after regularization)."""
         return plane_kind(self.normal)
-
-
-def estimate_normals(points: np.ndarray, voxel_size: float, reach: int) -> np.ndarray:
-    """(n, 3) unit normals of voxel centres: the least-variance direction of the occupied voxels
-    within `reach` voxels each way. The points lie on a grid, so the neighbourhoods' moments are
-    box filters over it (separable, a few passes over the grid) instead of a neighbour search."""
-    index = np.round((points - points.min(axis=0)) / voxel_size).astype(np.int64)
-    shape = index.max(axis=0) + 1
-    # float32 halves the filters' time; centred coordinates keep it exact enough
-    occupied = np.zeros(tuple(shape), np.float32)
-    occupied[tuple(index.T)] = 1.0
-    size = 2 * reach + 1
-    coordinates = np.indices(occupied.shape, dtype=np.float32) - (shape // 2).astype(np.float32)[:, None, None, None]
-    at = tuple(index.T)
-    moments = {}
-    for a in range(3):
-        weighted = occupied * coordinates[a]
-        moments[a] = uniform_filter(weighted, size, mode="constant")[at].astype(np.float64)
-        for b in range(a, 3):
-            moments[a, b] = uniform_filter(weighted * coordinates[b], size, mode="constant")[at].astype(np.float64)
-    count = uniform_filter(occupied, size, mode="constant")[at].astype(np.float64)
-    mean = np.stack([moments[a] for a in range(3)], axis=1) / count[:, None]
-    covariance = np.empty((len(points), 3, 3), np.float32)  # float32: eigh twice as fast, normals as good
-    for a in range(3):
-        for b in range(a, 3):
-            covariance[:, a, b] = covariance[:, b, a] = moments[a, b] / count - mean[:, a] * mean[:, b]
-    return np.linalg.eigh(covariance)[1][:, :, 0].astype(np.float64)
 
 
 def detect_planes(points: np.ndarray, voxel_size: float, settings: PlaneSettings = PlaneSettings()) -> list[Plane]:
