@@ -1,0 +1,270 @@
+"""Storeys and rooms of a canonical scan (metres, z up, walls roughly along x and y): rooms are the
+storey's free space seen from above, cut at walls and doorways.
+
+Free space is where a horizontal surface is seen from above (a floor, a ceiling, a table top:
+storeys.py's horizontal voxels); a wall fills its column from floor to ceiling and the inside of
+a wall is never seen, so walls are what is left. Furniture is not a wall: the ceiling above it
+is seen. The free space is cut into rooms at its narrow places: a room is the space within half
+a doorway of its core, the cells farther than that from any wall.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from ..geometry import polygon_area
+from .storeys import LEVEL_BIN, StoreyError, StoreySplit, split_storeys, voxelize
+
+__all__ = ["RoomSplit", "StoreyError", "StoreySplit", "split_rooms", "split_storeys", "wall_yaw"]
+
+ROOM_CELL = 0.05  # m: the top-down raster
+DOORWAY = 1.2  # m: rooms joined by an opening narrower than this are two rooms (doors: 0.7-1.0 m)
+MIN_ROOM_AREA = 1.5  # m^2: smaller pieces (a closet, a stair well) join the neighbour they share most border with
+MAX_HOLE_AREA = 4.0  # m^2: a pillar, a wardrobe up to the ceiling or a bed seen from the side is part of the room
+UNSEEN_WIDTH = 8  # cells (0.4 m): empty places at least this wide are no wall's inside
+UNSEEN_RIM = 0.3  # an unseen piece of floor has seen floor around this much of it; a wardrobe's inside has faces
+MIN_FREE_AREA = 0.25  # m^2: free specks (a window sill seen alone) are dropped
+FURNITURE_GAP = 0.4  # m: an obstacle whose top is this far below every ceiling seen beside it is no wall
+FURNITURE_REACH = 2  # cells: how near those ceilings (10 cm; a wall under a 60 degree roof stays a wall)
+HEADROOM = 1.0  # m above the floor: the tops seen above this are ceilings (a roof near its eaves too)
+YAW_POINTS = 40_000  # wall points a yaw is measured on (evenly taken)
+WALL_REACH = 0.35  # m: points this near a room's free floor (its walls' faces) are the room's
+OUTLINE_TOLERANCE = 1.5  # cells: footprints are simplified this far from the raster's outline
+
+
+@dataclass
+class RoomSplit:
+    id: str  # "s0_r0": storey and room index, rooms in order of their lowest-left corner
+    storey: int
+    mask: np.ndarray  # (n,) bool over the points given
+    footprint: np.ndarray  # (m, 2) float64: the outline of its free floor (up to its walls), counter-clockwise
+    yaw_deg: float  # the direction of its walls, degrees in [-45, 45) (wall_yaw of its points)
+
+
+def split_rooms(points, storey: StoreySplit) -> list[RoomSplit]:
+    """The rooms of `storey` among canonical (n, 3) `points`: each room gets the storey's points
+    over its footprint, and the wall points it faces (up to WALL_REACH from its free floor)."""
+    points = np.asarray(points, dtype=np.float64)
+    members = np.flatnonzero(storey.mask)
+    if len(members) == 0:
+        return []
+    own = points[members]
+    voxels = voxelize(own, ROOM_CELL, LEVEL_BIN)
+    flat = voxels.horizontal[voxels.of_point]
+    yaw = wall_yaw(own[~flat, :2]) if (~flat).sum() >= 100 else 0.0
+    aligned = _rotate(own[:, :2], -yaw)
+    origin = aligned.min(axis=0)
+    cell = np.floor((aligned - origin) / ROOM_CELL).astype(np.int64)
+    shape = tuple(cell.max(axis=0) + 1)
+    seen, occupied = np.zeros(shape, dtype=bool), np.zeros(shape, dtype=bool)
+    seen[cell[flat, 0], cell[flat, 1]] = True
+    occupied[cell[:, 0], cell[:, 1]] = True
+    top = np.full(shape, -np.inf)
+    np.maximum.at(top, (cell[:, 0], cell[:, 1]), own[:, 2])
+    ceilings = seen & (top > storey.floor_z + HEADROOM)
+    lowest_ceiling = ndimage.minimum_filter(np.where(ceilings, top, np.inf), size=2 * FURNITURE_REACH + 1)
+    furniture = occupied & ~seen & (top < lowest_ceiling - FURNITURE_GAP)  # walls reach the ceilings beside them
+    rooms = _merge_small(_cut_rooms(_clean_free(seen | furniture, occupied)))
+    gap, nearest = ndimage.distance_transform_edt(rooms == 0, return_indices=True)
+    reach = np.where(gap * ROOM_CELL <= WALL_REACH, rooms[nearest[0], nearest[1]], 0)
+    point_room = reach[cell[:, 0], cell[:, 1]]
+    order = sorted(range(1, rooms.max() + 1), key=lambda r: tuple(np.argwhere(rooms == r).min(axis=0)[::-1]))
+    splits = []
+    for k, label in enumerate(r for r in order if (rooms == r).any()):
+        mine = point_room == label
+        mask = np.zeros(len(points), dtype=bool)
+        mask[members[mine]] = True
+        walls = own[mine & ~flat, :2]
+        outline = _rotate(origin + _outline(rooms == label) * ROOM_CELL, yaw)
+        splits.append(RoomSplit(f"s{storey.index}_r{k}", storey.index, mask, outline,
+                                wall_yaw(walls) if len(walls) >= 100 else yaw))
+    return splits
+
+
+def wall_yaw(xy: np.ndarray, bin_size: float = 0.03) -> float:
+    """The direction of the walls of (n, 2) points of vertical surfaces, degrees in [-45, 45):
+    walls run along it and at right angles to it. First the mean direction (modulo 90 degrees)
+    of the edges of their top-down density, then the angle near it whose projections on both
+    axes are sharpest (the largest sum of squared histogram counts), to 0.05 degrees."""
+    xy = np.asarray(xy, dtype=np.float64)[:, :2]
+    if len(xy) < 2:
+        return 0.0
+    xy = xy[:: max(1, len(xy) // YAW_POINTS)] - xy.mean(axis=0)
+    cells = np.floor((xy - xy.min(axis=0)) / bin_size).astype(np.int64)
+    density = np.zeros(tuple(cells.max(axis=0) + 1))
+    np.add.at(density, (cells[:, 0], cells[:, 1]), 1.0)
+    density = ndimage.gaussian_filter(density, 1.0)
+    gx, gy = ndimage.sobel(density, axis=0), ndimage.sobel(density, axis=1)
+    weight = gx**2 + gy**2
+    coarse = np.degrees(np.angle(np.sum(weight * np.exp(4j * np.arctan2(gy, gx))))) / 4
+
+    def sharpness(degrees: float) -> float:
+        c, s = np.cos(np.radians(degrees)), np.sin(np.radians(degrees))
+        total = 0.0
+        for along in (xy @ [c, s], xy @ [-s, c]):
+            counts = np.bincount(np.floor((along - along.min()) / bin_size).astype(np.int64))
+            total += float(np.dot(counts, counts))
+        return total
+
+    best = coarse
+    for reach, step in ((1.5, 0.25), (0.25, 0.05)):
+        around = best + np.arange(-reach, reach + step / 2, step)
+        best = float(around[np.argmax([sharpness(a) for a in around])])
+    return (best + 45.0) % 90.0 - 45.0
+
+
+def _rotate(xy: np.ndarray, degrees: float) -> np.ndarray:
+    c, s = np.cos(np.radians(degrees)), np.sin(np.radians(degrees))
+    return xy @ np.array([[c, s], [-s, c]])
+
+
+def _clean_free(seen: np.ndarray, occupied: np.ndarray) -> np.ndarray:
+    """Free space from where horizontal surfaces were `seen`, without the gaps of sparse sampling
+    (a cell or two), with small enclosed obstacles filled, without specks, and with the unseen
+    floor of its rooms: blobs of empty cells wider than a wall is thick (the inside of a wall
+    never is), walled in (the outside reaches the raster's border) and with seen floor around
+    much of them (not a wardrobe's inside, nor an unseen courtyard)."""
+    pad = lambda a: np.pad(a, UNSEEN_WIDTH)  # noqa: E731
+    walls = pad(occupied & ~seen)
+    free = ndimage.binary_closing(pad(seen), np.ones((3, 3), bool)) & ~walls  # a 10 cm wall is two cells
+    obstacles = ndimage.maximum_filter(walls, size=3)  # closes gaps in a wall's face
+    empty = ndimage.maximum_filter(ndimage.minimum_filter(~pad(occupied) & ~obstacles, size=UNSEEN_WIDTH),
+                                   size=UNSEEN_WIDTH)
+    blobs, count = ndimage.label(_enclosed(empty))
+    rim = ndimage.maximum_filter(blobs, size=3) * (blobs == 0)  # the cells around each blob (most of them)
+    rim_size = np.maximum(np.bincount(rim.ravel(), minlength=count + 1), 1)
+    seen_rim = np.bincount(rim[free], minlength=count + 1) / rim_size
+    free |= (seen_rim >= UNSEEN_RIM)[blobs] & (blobs > 0)
+    holes = _enclosed(~free)
+    parts, count = ndimage.label(holes)
+    free |= (np.bincount(parts.ravel(), minlength=count + 1) * ROOM_CELL**2 <= MAX_HOLE_AREA)[parts] & holes
+    parts, count = ndimage.label(free)
+    free &= (np.bincount(parts.ravel(), minlength=count + 1) * ROOM_CELL**2 >= MIN_FREE_AREA)[parts]
+    return free[UNSEEN_WIDTH:-UNSEEN_WIDTH, UNSEEN_WIDTH:-UNSEEN_WIDTH]
+
+
+def _enclosed(cells: np.ndarray) -> np.ndarray:
+    """The cells of pieces of `cells` that do not reach the raster's border."""
+    parts, _ = ndimage.label(cells)
+    border = np.unique(np.concatenate([parts[0], parts[-1], parts[:, 0], parts[:, -1]]))
+    return cells & ~np.isin(parts, border)
+
+
+def _cut_rooms(free: np.ndarray) -> np.ndarray:
+    """(nx, ny) int room labels (0: no room). Cores are where the clearance (the distance to the
+    nearest wall) exceeds half a doorway, so two cores only touch through openings wider than
+    DOORWAY; a room is its core and every free cell within half a doorway of it (the disks the
+    core's cells hold). What is left are narrow places: doorways and room corners go to the room
+    nearest them; narrow places larger than MIN_ROOM_AREA are rooms of their own when they join
+    several rooms (a corridor) or none, else part of the one they open into (an alcove)."""
+    reach = DOORWAY / 2 / ROOM_CELL
+    clearance = ndimage.distance_transform_edt(np.pad(free, 1))[1:-1, 1:-1]
+    cores, count = ndimage.label(clearance > reach)
+    rooms = _nearest_label(cores, free, reach)
+    narrow, narrow_count = ndimage.label(free & (rooms == 0))
+    sizes = np.bincount(narrow.ravel(), minlength=narrow_count + 1) * ROOM_CELL**2
+    neighbours = np.bincount(np.unique(_touching(narrow, rooms), axis=0)[:, 0], minlength=narrow_count + 1)
+    own = (sizes >= MIN_ROOM_AREA) & (neighbours != 1) & (np.arange(narrow_count + 1) > 0)
+    new_label = np.zeros(narrow_count + 1, dtype=np.int64)
+    new_label[own] = rooms.max() + 1 + np.arange(own.sum())
+    rooms = np.where(narrow > 0, new_label[narrow], rooms)
+    parts, part_count = ndimage.label(free)
+    reached = np.zeros(part_count + 1, dtype=bool)
+    reached[parts[rooms > 0]] = True
+    return _nearest_label(rooms, free & reached[parts], np.inf)
+
+
+def _nearest_label(labels: np.ndarray, where: np.ndarray, reach: float) -> np.ndarray:
+    """`labels` grown into the cells of `where` within `reach` cells of a labeled cell, each
+    cell taking the label of the nearest."""
+    if not labels.any():
+        return labels
+    distance, (i, j) = ndimage.distance_transform_edt(labels == 0, return_indices=True)
+    return np.where(where & (distance <= reach), labels[i, j], labels)
+
+
+def _merge_small(rooms: np.ndarray) -> np.ndarray:
+    """Rooms under MIN_ROOM_AREA joined to the neighbour they share most border with (dropped when
+    they have none), smallest first; labels renumbered 1..k."""
+    rooms = rooms.copy()
+    while True:
+        sizes = np.bincount(rooms.ravel(), minlength=rooms.max() + 1) * ROOM_CELL**2
+        small = [r for r in np.argsort(sizes) if r > 0 and 0 < sizes[r] < MIN_ROOM_AREA]
+        if not small:
+            break
+        room = small[0]
+        pairs = _touching(rooms, rooms)
+        touching = np.concatenate([pairs[pairs[:, 0] == room, 1], pairs[pairs[:, 1] == room, 0]])
+        rooms[rooms == room] = np.bincount(touching).argmax() if len(touching) else 0
+    _, compact = np.unique(rooms, return_inverse=True)
+    return compact.reshape(rooms.shape) if rooms.min() == 0 else compact.reshape(rooms.shape) + 1
+
+
+def _touching(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(k, 2) the label pairs (of a, of b) of side-by-side cells, both labeled (and different
+    where a is b), once per shared cell side."""
+    pairs = np.concatenate([np.column_stack([x.ravel(), y.ravel()]) for x, y in
+                            ((a[:-1], b[1:]), (a[1:], b[:-1]), (a[:, :-1], b[:, 1:]), (a[:, 1:], b[:, :-1]))])
+    keep = (pairs[:, 0] > 0) & (pairs[:, 1] > 0)
+    return pairs[keep & (pairs[:, 0] != pairs[:, 1])] if a is b else pairs[keep]
+
+
+def _outline(region: np.ndarray) -> np.ndarray:
+    """(m, 2) counter-clockwise outline, in cells from the raster's corner, of the largest piece
+    of a raster region with its holes filled: the cell edges between it and the rest, chained
+    (turning left at a corner two pieces share) and simplified (Douglas-Peucker)."""
+    parts, count = ndimage.label(region)
+    if count == 0:
+        return np.zeros((0, 2))
+    inside = np.pad(ndimage.binary_fill_holes(parts == np.bincount(parts.ravel())[1:].argmax() + 1), 1)
+    starts, ends = [], []
+    for (di, dj), start, end in (((0, -1), (0, 0), (1, 0)), ((1, 0), (1, 0), (1, 1)),
+                                 ((0, 1), (1, 1), (0, 1)), ((-1, 0), (0, 1), (0, 0))):
+        i, j = np.nonzero(inside & ~np.roll(inside, (-di, -dj), axis=(0, 1)))
+        starts.append(np.column_stack([i + start[0], j + start[1]]))
+        ends.append(np.column_stack([i + end[0], j + end[1]]))
+    starts, ends = np.concatenate(starts) - 1, np.concatenate(ends) - 1
+    leaving: dict = {}
+    for e, vertex in enumerate(map(tuple, starts)):
+        leaving.setdefault(vertex, []).append(e)
+    used = np.zeros(len(starts), dtype=bool)
+    loops = []
+    for first in range(len(starts)):  # inherently sequential: walking a chain of edges
+        if used[first]:
+            continue
+        loop, e = [], first
+        while not used[e]:
+            used[e] = True
+            loop.append(starts[e])
+            heading = ends[e] - starts[e]
+            options = [o for o in leaving[tuple(ends[e])] if not used[o] or o == first]
+            e = max(options, key=lambda o: np.cross(heading, ends[o] - starts[o]))  # the leftmost turn
+        loops.append(np.array(loop, dtype=float))
+    loop = max(loops, key=polygon_area)
+    return _simplify(loop, OUTLINE_TOLERANCE)
+
+
+def _simplify(loop: np.ndarray, tolerance: float) -> np.ndarray:
+    """A closed polygon's vertices within `tolerance` of it (Douglas-Peucker from its two most
+    distant vertices)."""
+    far = int(np.argmax(np.linalg.norm(loop - loop[0], axis=1)))
+    keep = np.zeros(len(loop), dtype=bool)
+    keep[[0, far]] = True
+    stack = [(0, far), (far, len(loop))]
+    while stack:
+        a, b = stack.pop()
+        end = loop[b % len(loop)]
+        if b - a < 2:
+            continue
+        middle = loop[a + 1:b]
+        chord = end - loop[a]
+        length = np.linalg.norm(chord)
+        offset = middle - loop[a]
+        distance = (np.abs(np.cross(chord, offset)) / length if length > 0 else np.linalg.norm(offset, axis=1))
+        k = int(np.argmax(distance))
+        if distance[k] > tolerance:
+            keep[a + 1 + k] = True
+            stack += [(a, a + 1 + k), (a + 1 + k, b)]
+    simple = loop[keep]
+    return simple if polygon_area(simple) > 0 else simple[::-1]
