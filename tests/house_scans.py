@@ -1,12 +1,13 @@
-"""Whole-house synthetic scans with their truth, for the storey and room tests and the bench:
-every room's trajectory ray-cast against the whole house (a scanner sees through doorways), one
-point per 2 cm cube, z up, metres; each point's true room is the room whose footprint
-holds it, between that storey's floor and highest ceiling."""
+"""Whole-house synthetic scans of generated houses with their truth, for the storey and room
+tests and the bench: z up, metres, the lowest floor at z = 0, each point's true room the room
+whose footprint holds it (a scanner in one room sees the next through its doorway, so the room
+a point was scanned from is not its truth)."""
 
 from dataclasses import dataclass
 
 import numpy as np
 
+from dataset_tools.dataset.grids import sample_surface
 from dataset_tools.dataset.records import one_point_per_cube
 from dataset_tools.geometry import point_in_polygon
 from dataset_tools.houses.generator import generate_house
@@ -26,8 +27,8 @@ class HouseScan:
 
 def scan_house(seed: int, poses: int = 150, trajectories: int = 1, pixel_stride: int = 8, spacing: float = 0.02,
                storeys=None, model: ScannerModel = ScannerModel()) -> HouseScan:
-    """A scan of generated house `seed` (its rooms of `storeys`, all when None), one point per
-    `spacing` cube per room."""
+    """A scan of generated house `seed` (its rooms of `storeys`, all when None): every room's
+    trajectories ray-cast against the whole house, one point per `spacing` cube per room."""
     house = generate_house(seed, trajectories_per_room=trajectories, poses=poses)
     rooms = [room for room in house.rooms if storeys is None or room.storey in storeys]
     scene = concatenate([room.mesh for room in house.rooms])
@@ -37,7 +38,21 @@ def scan_house(seed: int, poses: int = 150, trajectories: int = 1, pixel_stride:
         points = np.concatenate([frame for walk in room.trajectories for frame in scanner.scan(
             walk, lambda f, pose, depth, points, pixels: points, model, seed=k, pixel_stride=pixel_stride)])
         scans.append(one_point_per_cube(points, np.zeros(len(points), np.uint8), spacing, points.min(axis=0))[0])
-    points = np.concatenate(scans).astype(np.float64)
+    return with_truth(np.concatenate(scans), rooms)
+
+
+def sampled_house(seed: int, spacing: float = 0.03, rooms=None) -> HouseScan:
+    """A complete scan of generated house `seed`: its rooms' surfaces (those named in `rooms`,
+    all when None) sampled every `spacing`, seen from everywhere, hidden faces too."""
+    chosen = [room for room in generate_house(seed, poses=2).rooms if rooms is None or room.room_id in rooms]
+    scene = concatenate([room.mesh for room in chosen])
+    return with_truth(sample_surface(scene.triangles, scene.labels, spacing, seed)[0], chosen)
+
+
+def with_truth(points: np.ndarray, rooms) -> HouseScan:
+    """Scan points with the truth of generated `rooms`: each point's room is the one whose
+    footprint holds it, between that storey's floor and highest ceiling."""
+    points = np.asarray(points, dtype=np.float64)
     floors = sorted({room.layout["floor_z"] for room in rooms})
     ceilings = [max(room.layout["ceiling_range"][1] for room in rooms if room.layout["floor_z"] == floor)
                 for floor in floors]

@@ -21,12 +21,13 @@ __all__ = ["RoomSplit", "StoreyError", "StoreySplit", "split_rooms", "split_stor
 ROOM_CELL = 0.05  # m: the top-down raster
 DOORWAY = 1.2  # m: rooms joined by an opening narrower than this are two rooms (doors: 0.7-1.0 m)
 MIN_ROOM_AREA = 1.5  # m^2: smaller pieces (a closet, a stair well) join the neighbour they share most border with
-MAX_HOLE_AREA = 4.0  # m^2: a pillar, a wardrobe up to the ceiling or a bed seen from the side is part of the room
+MAX_HOLE_AREA = 4.0  # m^2: a wardrobe up to the ceiling or a bed seen from the side inside a room is part of it,
+MIN_HOLE_RADIUS = 0.25  # m: when it is this thick; a piece of wall between two doors is thinner
 UNSEEN_WIDTH = 8  # cells (0.4 m): empty places at least this wide are no wall's inside
 UNSEEN_RIM = 0.3  # an unseen piece of floor has seen floor around this much of it; a wardrobe's inside has faces
 MIN_FREE_AREA = 0.25  # m^2: free specks (a window sill seen alone) are dropped
 FURNITURE_GAP = 0.4  # m: an obstacle whose top is this far below every ceiling seen beside it is no wall
-FURNITURE_REACH = 2  # cells: how near those ceilings (10 cm; a wall under a 60 degree roof stays a wall)
+FURNITURE_REACH = 5  # cells: how near those ceilings (25 cm; a wall always reaches the lowest ceiling beside it)
 HEADROOM = 1.0  # m above the floor: the tops seen above this are ceilings (a roof near its eaves too)
 YAW_POINTS = 40_000  # wall points a yaw is measured on (evenly taken)
 WALL_REACH = 0.35  # m: points this near a room's free floor (its walls' faces) are the room's
@@ -50,13 +51,13 @@ def split_rooms(points, storey: StoreySplit) -> list[RoomSplit]:
     if len(members) == 0:
         return []
     own = points[members]
-    voxels = voxelize(own, ROOM_CELL, LEVEL_BIN)
+    yaw = wall_yaw(own[:, :2])  # floors end where walls stand: all points show the walls' direction
+    aligned = np.column_stack([_rotate(own[:, :2], -yaw), own[:, 2]])
+    voxels = voxelize(aligned, ROOM_CELL, LEVEL_BIN)  # columns of the raster's cells
     flat = voxels.horizontal[voxels.of_point]
-    yaw = wall_yaw(own[~flat, :2]) if (~flat).sum() >= 100 else 0.0
-    aligned = _rotate(own[:, :2], -yaw)
-    origin = aligned.min(axis=0)
-    cell = np.floor((aligned - origin) / ROOM_CELL).astype(np.int64)
-    shape = tuple(cell.max(axis=0) + 1)
+    origin = voxels.origin[:2]
+    cell = voxels.ijk[voxels.of_point, :2]
+    shape = voxels.shape2d
     seen, occupied = np.zeros(shape, dtype=bool), np.zeros(shape, dtype=bool)
     seen[cell[flat, 0], cell[flat, 1]] = True
     occupied[cell[:, 0], cell[:, 1]] = True
@@ -121,7 +122,7 @@ def _rotate(xy: np.ndarray, degrees: float) -> np.ndarray:
 
 def _clean_free(seen: np.ndarray, occupied: np.ndarray) -> np.ndarray:
     """Free space from where horizontal surfaces were `seen`, without the gaps of sparse sampling
-    (a cell or two), with small enclosed obstacles filled, without specks, and with the unseen
+    (a cell or two), with small thick enclosed obstacles filled, without specks, and with the unseen
     floor of its rooms: blobs of empty cells wider than a wall is thick (the inside of a wall
     never is), walled in (the outside reaches the raster's border) and with seen floor around
     much of them (not a wardrobe's inside, nor an unseen courtyard)."""
@@ -136,9 +137,12 @@ def _clean_free(seen: np.ndarray, occupied: np.ndarray) -> np.ndarray:
     rim_size = np.maximum(np.bincount(rim.ravel(), minlength=count + 1), 1)
     seen_rim = np.bincount(rim[free], minlength=count + 1) / rim_size
     free |= (seen_rim >= UNSEEN_RIM)[blobs] & (blobs > 0)
-    holes = _enclosed(~free)
-    parts, count = ndimage.label(holes)
-    free |= (np.bincount(parts.ravel(), minlength=count + 1) * ROOM_CELL**2 <= MAX_HOLE_AREA)[parts] & holes
+    parts, count = ndimage.label(_enclosed(~free))
+    if count:
+        thickness = ndimage.maximum(ndimage.distance_transform_edt(parts > 0), parts, np.arange(1, count + 1))
+        area = np.bincount(parts.ravel(), minlength=count + 1)[1:] * ROOM_CELL**2
+        filled = np.r_[False, (area <= MAX_HOLE_AREA) & (np.asarray(thickness) * ROOM_CELL >= MIN_HOLE_RADIUS)]
+        free |= filled[parts]
     parts, count = ndimage.label(free)
     free &= (np.bincount(parts.ravel(), minlength=count + 1) * ROOM_CELL**2 >= MIN_FREE_AREA)[parts]
     return free[UNSEEN_WIDTH:-UNSEEN_WIDTH, UNSEEN_WIDTH:-UNSEEN_WIDTH]

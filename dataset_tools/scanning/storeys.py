@@ -23,7 +23,7 @@ MIN_FLOOR_SHARE = 0.1  # of the largest floor's area: a table or a bed top never
 MIN_STOREY_HEIGHT = 1.8  # m between two storeys' floors: a step in a floor (up to 0.45 m) stays in its storey
 SIDE_REACH = 3  # cells (30 cm): the walls standing on a level's edge count as its sides
 FLOOR_RATIO = 3.0  # a floor has this many more non-horizontal voxels just above it than just below
-CEILING_SNAP = 0.15  # m: the highest ceiling level this close below a storey's top is its ceiling
+CEILING_SNAP = LEVEL_BIN  # m: the highest ceiling level this close below a storey's top is its ceiling
 TOP_POINTS = 50  # points in a height bin: the highest such bin of a storey holds its ceiling
 MARGIN = 0.1  # m of noise kept below a floor and above a ceiling (half the slab where it is thinner)
 
