@@ -20,6 +20,7 @@ __all__ = ["RoomSplit", "StoreyError", "StoreySplit", "split_rooms", "split_stor
 
 ROOM_CELL = 0.05  # m: the top-down raster
 DOORWAY = 1.2  # m: rooms joined by an opening narrower than this are two rooms (doors: 0.7-1.0 m)
+CORRIDOR = 0.8  # m: a narrow place is a room of its own (a corridor) only this wide; a seam in a sparse wall is not
 MIN_ROOM_AREA = 1.5  # m^2: smaller pieces (a closet, a stair well) join the neighbour they share most border with
 MAX_HOLE_AREA = 4.0  # m^2: a wardrobe up to the ceiling or a bed seen from the side inside a room is part of it,
 MIN_HOLE_RADIUS = 0.25  # m: when it is this thick; a piece of wall between two doors is thinner
@@ -28,6 +29,9 @@ UNSEEN_RIM = 0.3  # an unseen piece of floor has seen floor around this much of 
 MIN_FREE_AREA = 0.25  # m^2: free specks (a window sill seen alone) are dropped
 FURNITURE_GAP = 0.4  # m: an obstacle whose top is this far below every ceiling seen beside it is no wall
 FURNITURE_REACH = 5  # cells: how near those ceilings (25 cm; a wall always reaches the lowest ceiling beside it)
+WALL_BAND = 0.15  # m above the floor and below a column's top: the heights where only walls and furniture stand
+WALL_HEIGHTS = 6  # height bins (of LEVEL_BIN) of a column in that band: a wall's face or furniture's side
+CEILING_GAPS = 5  # cells: the ceiling over a cell is the highest seen this near it
 HEADROOM = 1.0  # m above the floor: the tops seen above this are ceilings (a roof near its eaves too)
 YAW_POINTS = 40_000  # wall points a yaw is measured on (evenly taken)
 WALL_REACH = 0.35  # m: points this near a room's free floor (its walls' faces) are the room's
@@ -63,8 +67,11 @@ def split_rooms(points, storey: StoreySplit) -> list[RoomSplit]:
     occupied[cell[:, 0], cell[:, 1]] = True
     top = np.full(shape, -np.inf)
     np.maximum.at(top, (cell[:, 0], cell[:, 1]), own[:, 2])
+    seen &= ~_wall_faces(voxels, top, storey)
     ceilings = seen & (top > storey.floor_z + HEADROOM)
-    lowest_ceiling = ndimage.minimum_filter(np.where(ceilings, top, np.inf), size=2 * FURNITURE_REACH + 1)
+    # a sparse scan misses the ceiling over many cells: a furniture top there would pass for a low ceiling
+    ceiling = ndimage.maximum_filter(np.where(ceilings, top, -np.inf), size=CEILING_GAPS)
+    lowest_ceiling = ndimage.minimum_filter(np.where(ceiling > -np.inf, ceiling, np.inf), size=2 * FURNITURE_REACH + 1)
     furniture = occupied & ~seen & (top < lowest_ceiling - FURNITURE_GAP)  # walls reach the ceilings beside them
     rooms = _merge_small(_cut_rooms(_clean_free(seen | furniture, occupied)))
     gap, nearest = ndimage.distance_transform_edt(rooms == 0, return_indices=True)
@@ -81,6 +88,20 @@ def split_rooms(points, storey: StoreySplit) -> list[RoomSplit]:
         splits.append(RoomSplit(f"s{storey.index}_r{k}", storey.index, mask, outline,
                                 wall_yaw(walls) if len(walls) >= 100 else yaw))
     return splits
+
+
+def _wall_faces(voxels, top: np.ndarray, storey: StoreySplit) -> np.ndarray:
+    """(nx, ny) bool: the columns that are a wall's face: points at WALL_HEIGHTS heights or more
+    between floor and ceiling (not counting the column's top, its ceiling), up to less than
+    FURNITURE_GAP below that top (furniture stops lower). A sparse scan leaves a wall's voxels
+    lone enough to look horizontal, so its columns would pass as seen floor."""
+    i, j = voxels.ijk[:, 0], voxels.ijk[:, 1]
+    z = voxels.origin[2] + (voxels.ijk[:, 2] + 0.5) * voxels.dz
+    below_top = (z > storey.floor_z + WALL_BAND) & (z < top[i, j] - WALL_BAND)
+    heights = np.bincount(i[below_top] * top.shape[1] + j[below_top], minlength=top.size).reshape(top.shape)
+    highest = np.full(top.shape, -np.inf)
+    np.maximum.at(highest, (i[below_top], j[below_top]), z[below_top])
+    return (heights >= WALL_HEIGHTS) & (top - np.maximum(highest, -1e9) < FURNITURE_GAP + WALL_BAND)
 
 
 def wall_yaw(xy: np.ndarray, bin_size: float = 0.03) -> float:
@@ -130,6 +151,8 @@ def _clean_free(seen: np.ndarray, occupied: np.ndarray) -> np.ndarray:
     walls = pad(occupied & ~seen)
     free = ndimage.binary_closing(pad(seen), np.ones((3, 3), bool)) & ~walls  # a 10 cm wall is two cells
     obstacles = ndimage.maximum_filter(walls, size=3)  # closes gaps in a wall's face
+    specks, count = ndimage.label(_enclosed(~free) & ~obstacles)  # floor a sparse scan missed, away from walls
+    free |= (np.bincount(specks.ravel(), minlength=count + 1) * ROOM_CELL**2 <= MAX_HOLE_AREA)[specks] & (specks > 0)
     empty = ndimage.maximum_filter(ndimage.minimum_filter(~pad(occupied) & ~obstacles, size=UNSEEN_WIDTH),
                                    size=UNSEEN_WIDTH)
     blobs, count = ndimage.label(_enclosed(empty))
@@ -143,6 +166,7 @@ def _clean_free(seen: np.ndarray, occupied: np.ndarray) -> np.ndarray:
         area = np.bincount(parts.ravel(), minlength=count + 1)[1:] * ROOM_CELL**2
         filled = np.r_[False, (area <= MAX_HOLE_AREA) & (np.asarray(thickness) * ROOM_CELL >= MIN_HOLE_RADIUS)]
         free |= filled[parts]
+    free = ndimage.binary_opening(free, np.ones((3, 3), bool))  # no seams inside a sparsely seen wall
     parts, count = ndimage.label(free)
     free &= (np.bincount(parts.ravel(), minlength=count + 1) * ROOM_CELL**2 >= MIN_FREE_AREA)[parts]
     return free[UNSEEN_WIDTH:-UNSEEN_WIDTH, UNSEEN_WIDTH:-UNSEEN_WIDTH]
@@ -160,8 +184,8 @@ def _cut_rooms(free: np.ndarray) -> np.ndarray:
     nearest wall) exceeds half a doorway, so two cores only touch through openings wider than
     DOORWAY; a room is its core and every free cell within half a doorway of it (the disks the
     core's cells hold). What is left are narrow places: doorways and room corners go to the room
-    nearest them; narrow places larger than MIN_ROOM_AREA are rooms of their own when they join
-    several rooms (a corridor) or none, else part of the one they open into (an alcove)."""
+    nearest them; narrow places larger than MIN_ROOM_AREA and CORRIDOR wide are rooms of their own
+    when they join several rooms (a corridor) or none, else part of the one they open into (an alcove)."""
     reach = DOORWAY / 2 / ROOM_CELL
     clearance = ndimage.distance_transform_edt(np.pad(free, 1))[1:-1, 1:-1]
     cores, count = ndimage.label(clearance > reach)
@@ -169,7 +193,9 @@ def _cut_rooms(free: np.ndarray) -> np.ndarray:
     narrow, narrow_count = ndimage.label(free & (rooms == 0))
     sizes = np.bincount(narrow.ravel(), minlength=narrow_count + 1) * ROOM_CELL**2
     neighbours = np.bincount(np.unique(_touching(narrow, rooms), axis=0)[:, 0], minlength=narrow_count + 1)
-    own = (sizes >= MIN_ROOM_AREA) & (neighbours != 1) & (np.arange(narrow_count + 1) > 0)
+    widest = np.r_[0.0, ndimage.maximum(clearance, narrow, np.arange(1, narrow_count + 1))] if narrow_count else [0.0]
+    own = (sizes >= MIN_ROOM_AREA) & (neighbours != 1) & (2 * np.asarray(widest) * ROOM_CELL >= CORRIDOR)
+    own[0] = False
     new_label = np.zeros(narrow_count + 1, dtype=np.int64)
     new_label[own] = rooms.max() + 1 + np.arange(own.sum())
     rooms = np.where(narrow > 0, new_label[narrow], rooms)
