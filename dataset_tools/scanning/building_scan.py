@@ -131,15 +131,15 @@ def _cut(cells: list, rng: np.random.Generator) -> list:
 
 def _doors(cells: list, rng: np.random.Generator, closed: set, stair: tuple) -> list[list]:
     """Each cell's doors (side, centre along its free floor's side): a random spanning tree of the
-    cells that share a wall of at least 1.6 m, then a quarter of the other pairs; none onto the stairs."""
+    cells that share a wall of at least 1.8 m, then a quarter of the other pairs; none onto the stairs."""
     pairs = []
     for a, (ax0, ay0, ax1, ay1) in enumerate(cells):
         for b, (bx0, by0, bx1, by1) in enumerate(cells):
             if a in closed or b in closed:
                 continue
-            if np.isclose(ax1, bx0) and min(ay1, by1) - max(ay0, by0) >= 1.6:
+            if np.isclose(ax1, bx0) and min(ay1, by1) - max(ay0, by0) >= 1.8:
                 pairs.append((a, b, 1, max(ay0, by0), min(ay1, by1)))
-            if np.isclose(ay1, by0) and min(ax1, bx1) - max(ax0, bx0) >= 1.6:
+            if np.isclose(ay1, by0) and min(ax1, bx1) - max(ax0, bx0) >= 1.8:
                 pairs.append((a, b, 2, max(ax0, bx0), min(ax1, bx1)))
     group = list(range(len(cells)))
 
@@ -154,8 +154,9 @@ def _doors(cells: list, rng: np.random.Generator, closed: set, stair: tuple) -> 
         if root(a) == root(b) and rng.random() > 0.25:
             continue
         at = rng.uniform(lo + 0.4 + DOOR_WIDTH / 2, hi - 0.4 - DOOR_WIDTH / 2)
-        if side == 2 and _overlap((at - DOOR_WIDTH / 2, cells[a][3] - 1.0, at + DOOR_WIDTH / 2, cells[a][3] + 1.0),
-                                  stair, 0.3):
+        wall = cells[a][3] if side == 2 else cells[a][2]
+        floor = (at - DOOR_WIDTH / 2, wall - 1.0, at + DOOR_WIDTH / 2, wall + 1.0)
+        if _overlap(floor if side == 2 else (floor[1], floor[0], floor[3], floor[2]), stair, 0.3):
             continue  # no door opens onto the stairs
         group[root(a)] = root(b)
         doors[a].append((side, at))

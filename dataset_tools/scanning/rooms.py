@@ -26,6 +26,7 @@ MAX_HOLE_AREA = 4.0  # m^2: a wardrobe up to the ceiling or a bed seen from the 
 MIN_HOLE_RADIUS = 0.25  # m: when it is this thick; a piece of wall between two doors is thinner
 UNSEEN_WIDTH = 8  # cells (0.4 m): empty places at least this wide are no wall's inside
 UNSEEN_RIM = 0.3  # an unseen piece of floor has seen floor around this much of it; a wardrobe's inside has faces
+COARSE = 4  # cells (20 cm): the coarse raster of far, sparse floors
 MIN_FREE_AREA = 0.25  # m^2: free specks (a window sill seen alone) are dropped
 FURNITURE_GAP = 0.4  # m: an obstacle whose top is this far below every ceiling seen beside it is no wall
 FURNITURE_REACH = 5  # cells: how near those ceilings (25 cm; a wall always reaches the lowest ceiling beside it)
@@ -55,7 +56,9 @@ def split_rooms(points, storey: StoreySplit) -> list[RoomSplit]:
     if len(members) == 0:
         return []
     own = points[members]
-    yaw = wall_yaw(own[:, :2])  # floors end where walls stand: all points show the walls' direction
+    unturned = voxelize(own, ROOM_CELL, LEVEL_BIN)
+    upright = ~unturned.horizontal[unturned.of_point]  # walls show their direction; floors seen through a door not
+    yaw = wall_yaw(own[upright, :2]) if upright.sum() >= 100 else 0.0
     aligned = np.column_stack([_rotate(own[:, :2], -yaw), own[:, 2]])
     voxels = voxelize(aligned, ROOM_CELL, LEVEL_BIN)  # columns of the raster's cells
     flat = voxels.horizontal[voxels.of_point]
@@ -73,7 +76,10 @@ def split_rooms(points, storey: StoreySplit) -> list[RoomSplit]:
     ceiling = ndimage.maximum_filter(np.where(ceilings, top, -np.inf), size=CEILING_GAPS)
     lowest_ceiling = ndimage.minimum_filter(np.where(ceiling > -np.inf, ceiling, np.inf), size=2 * FURNITURE_REACH + 1)
     furniture = occupied & ~seen & (top < lowest_ceiling - FURNITURE_GAP)  # walls reach the ceilings beside them
-    rooms = _merge_small(_cut_rooms(_clean_free(seen | furniture, occupied)))
+    bottom = np.full(shape, np.inf)
+    np.minimum.at(bottom, (cell[:, 0], cell[:, 1]), own[:, 2])
+    overhead = occupied & ~seen & (bottom > storey.floor_z + HEADROOM)  # a beam or a lamp over floor not seen
+    rooms = _merge_small(_cut_rooms(_clean_free(seen | furniture | overhead, occupied)))
     gap, nearest = ndimage.distance_transform_edt(rooms == 0, return_indices=True)
     reach = np.where(gap * ROOM_CELL <= WALL_REACH, rooms[nearest[0], nearest[1]], 0)
     point_room = reach[cell[:, 0], cell[:, 1]]
@@ -92,16 +98,19 @@ def split_rooms(points, storey: StoreySplit) -> list[RoomSplit]:
 
 def _wall_faces(voxels, top: np.ndarray, storey: StoreySplit) -> np.ndarray:
     """(nx, ny) bool: the columns that are a wall's face: points at WALL_HEIGHTS heights or more
-    between floor and ceiling (not counting the column's top, its ceiling), up to less than
-    FURNITURE_GAP below that top (furniture stops lower). A sparse scan leaves a wall's voxels
+    between floor and ceiling (not counting the column's top, its ceiling), from below HEADROOM (a
+    beam's side starts higher) up to less than FURNITURE_GAP below that top (furniture stops
+    lower). A sparse scan leaves a wall's voxels
     lone enough to look horizontal, so its columns would pass as seen floor."""
     i, j = voxels.ijk[:, 0], voxels.ijk[:, 1]
     z = voxels.origin[2] + (voxels.ijk[:, 2] + 0.5) * voxels.dz
     below_top = (z > storey.floor_z + WALL_BAND) & (z < top[i, j] - WALL_BAND)
     heights = np.bincount(i[below_top] * top.shape[1] + j[below_top], minlength=top.size).reshape(top.shape)
-    highest = np.full(top.shape, -np.inf)
+    highest, lowest = np.full(top.shape, -1e9), np.full(top.shape, 1e9)
     np.maximum.at(highest, (i[below_top], j[below_top]), z[below_top])
-    return (heights >= WALL_HEIGHTS) & (top - np.maximum(highest, -1e9) < FURNITURE_GAP + WALL_BAND)
+    np.minimum.at(lowest, (i[below_top], j[below_top]), z[below_top])
+    return ((heights >= WALL_HEIGHTS) & (top - highest < FURNITURE_GAP + WALL_BAND)
+            & (lowest < storey.floor_z + HEADROOM))
 
 
 def wall_yaw(xy: np.ndarray, bin_size: float = 0.03) -> float:
@@ -151,6 +160,7 @@ def _clean_free(seen: np.ndarray, occupied: np.ndarray) -> np.ndarray:
     walls = pad(occupied & ~seen)
     free = ndimage.binary_closing(pad(seen), np.ones((3, 3), bool)) & ~walls  # a 10 cm wall is two cells
     obstacles = ndimage.maximum_filter(walls, size=3)  # closes gaps in a wall's face
+    free |= _coarse_seen(pad(seen)) & ~ndimage.maximum_filter(walls, size=COARSE + 1)  # far from a scanner
     specks, count = ndimage.label(_enclosed(~free) & ~obstacles)  # floor a sparse scan missed, away from walls
     free |= (np.bincount(specks.ravel(), minlength=count + 1) * ROOM_CELL**2 <= MAX_HOLE_AREA)[specks] & (specks > 0)
     empty = ndimage.maximum_filter(ndimage.minimum_filter(~pad(occupied) & ~obstacles, size=UNSEEN_WIDTH),
@@ -172,6 +182,15 @@ def _clean_free(seen: np.ndarray, occupied: np.ndarray) -> np.ndarray:
     return free[UNSEEN_WIDTH:-UNSEEN_WIDTH, UNSEEN_WIDTH:-UNSEEN_WIDTH]
 
 
+def _coarse_seen(seen: np.ndarray) -> np.ndarray:
+    """Where horizontal surfaces were seen at COARSE times the raster's cell, gaps of a coarse cell
+    closed: far from a laser scanner its rings of points lie farther apart than a cell."""
+    nx, ny = -(-seen.shape[0] // COARSE), -(-seen.shape[1] // COARSE)
+    blocks = np.pad(seen, ((0, nx * COARSE - seen.shape[0]), (0, ny * COARSE - seen.shape[1])))
+    blocks = ndimage.binary_closing(blocks.reshape(nx, COARSE, ny, COARSE).any(axis=(1, 3)), np.ones((3, 3), bool))
+    return np.repeat(np.repeat(blocks, COARSE, axis=0), COARSE, axis=1)[:seen.shape[0], :seen.shape[1]]
+
+
 def _enclosed(cells: np.ndarray) -> np.ndarray:
     """The cells of pieces of `cells` that do not reach the raster's border."""
     parts, _ = ndimage.label(cells)
@@ -185,7 +204,8 @@ def _cut_rooms(free: np.ndarray) -> np.ndarray:
     DOORWAY; a room is its core and every free cell within half a doorway of it (the disks the
     core's cells hold). What is left are narrow places: doorways and room corners go to the room
     nearest them; narrow places larger than MIN_ROOM_AREA and CORRIDOR wide are rooms of their own
-    when they join several rooms (a corridor) or none, else part of the one they open into (an alcove)."""
+    when they join several rooms (a corridor) or none, else part of the one they open into (an alcove)
+    or, cut off from every room by no more than a cell of obstacles, of the one room beside them."""
     reach = DOORWAY / 2 / ROOM_CELL
     clearance = ndimage.distance_transform_edt(np.pad(free, 1))[1:-1, 1:-1]
     cores, count = ndimage.label(clearance > reach)
@@ -197,12 +217,16 @@ def _cut_rooms(free: np.ndarray) -> np.ndarray:
     own = (sizes >= MIN_ROOM_AREA) & (neighbours != 1) & (2 * np.asarray(widest) * ROOM_CELL >= CORRIDOR)
     own[0] = False
     new_label = np.zeros(narrow_count + 1, dtype=np.int64)
+    near = np.unique(_touching(narrow, ndimage.maximum_filter(rooms, size=3)), axis=0)  # across a cell
+    near = near[(neighbours[near[:, 0]] == 0) & (np.bincount(near[:, 0], minlength=narrow_count + 1)[near[:, 0]] == 1)]
+    new_label[near[:, 0]] = near[:, 1]  # a stair's treads cut off by its risers belong to the room beside them
+    own &= new_label == 0
     new_label[own] = rooms.max() + 1 + np.arange(own.sum())
     rooms = np.where(narrow > 0, new_label[narrow], rooms)
     parts, part_count = ndimage.label(free)
     reached = np.zeros(part_count + 1, dtype=bool)
     reached[parts[rooms > 0]] = True
-    return _nearest_label(rooms, free & reached[parts], np.inf)
+    return _grow(rooms, free & reached[parts])
 
 
 def _nearest_label(labels: np.ndarray, where: np.ndarray, reach: float) -> np.ndarray:
@@ -212,6 +236,17 @@ def _nearest_label(labels: np.ndarray, where: np.ndarray, reach: float) -> np.nd
         return labels
     distance, (i, j) = ndimage.distance_transform_edt(labels == 0, return_indices=True)
     return np.where(where & (distance <= reach), labels[i, j], labels)
+
+
+def _grow(labels: np.ndarray, where: np.ndarray) -> np.ndarray:
+    """`labels` grown through the cells of `where` a cell a step (never across a wall, as the
+    nearest label by straight distance would), until every cell of `where` they reach has one."""
+    labels = labels.copy()
+    while True:  # inherently sequential: a front moving a cell a step
+        front = where & (labels == 0) & (ndimage.maximum_filter(labels, size=3) > 0)
+        if not front.any():
+            return labels
+        labels[front] = ndimage.maximum_filter(labels, size=3)[front]
 
 
 def _merge_small(rooms: np.ndarray) -> np.ndarray:

@@ -25,11 +25,13 @@ SIDE_REACH = 3  # cells (30 cm): the walls standing on a level's edge count as i
 FLOOR_RATIO = 3.0  # a floor has this many more non-horizontal voxels just above it than just below
 CEILING_SNAP = LEVEL_BIN  # m: the highest ceiling level this close below a storey's top is its ceiling
 TOP_POINTS = 50  # points in a height bin: the highest such bin of a storey holds its ceiling
+MAX_RASTER_CELLS = 16_000_000  # top-down cells (200 x 200 m at 5 cm): a few arrays of them stay under 1 GB
 MARGIN = 0.1  # m of noise kept below a floor and above a ceiling (half the slab where it is thinner)
 
 
 class StoreyError(InputError):
-    """A scan in which no storey can be found; the message says what was measured."""
+    """A scan whose storeys cannot be found (no floor in it, or too wide to raster); the message says
+    what was measured."""
 
 
 @dataclass
@@ -64,6 +66,11 @@ def voxelize(points: np.ndarray, cell: float, dz: float) -> Voxels:
     origin = points.min(axis=0)
     ijk = np.floor((points - origin) / [cell, cell, dz]).astype(np.int64)
     span = ijk.max(axis=0) + 1
+    if span[0] * span[1] > MAX_RASTER_CELLS:
+        size = np.ptp(points, axis=0)
+        raise StoreyError(f"points: they span {size[0]:.0f} x {size[1]:.0f} m, {span[0] * span[1]:,} cells of "
+                          f"{cell * 100:g} cm seen from above (at most {MAX_RASTER_CELLS:,}); crop the scan to the "
+                          "building or drop the points far outside its rooms (rays through windows), in metres")
     depth = span[2] + 2 * CLEAR_TO  # padded so a column's search never reaches the next column
     keys = (ijk[:, 0] * span[1] + ijk[:, 1]) * depth + ijk[:, 2] + CLEAR_TO
     unique, of_point = np.unique(keys, return_inverse=True)
@@ -158,7 +165,10 @@ def split_storeys(points) -> list[StoreySplit]:
         above = storey_floors[index + 1] if index + 1 < len(storey_floors) else np.inf
         top = _top(z[(z >= floor) & (z < above - 0.05)], floor)
         candidates = ceilings[(ceilings > floor + 1.0) & (ceilings <= top + 0.05)]
-        ceiling = float(candidates.max()) if len(candidates) and top - candidates.max() <= CEILING_SNAP else top
+        if np.isinf(above):  # the top storey: under a roof its ridge is higher than any flat ceiling
+            ceiling = float(candidates.max()) if len(candidates) and top - candidates.max() <= CEILING_SNAP else top
+        else:  # under a slab: its ceiling is flat; the stairs' treads rise above it into the slab
+            ceiling = float(candidates.max()) if len(candidates) else top
         lower = MARGIN if index == 0 else min(MARGIN, (floor - storeys[-1].ceiling_z) / 2)
         upper = MARGIN if np.isinf(above) else min(MARGIN, (above - ceiling) / 2)
         storeys.append(StoreySplit(index, floor, ceiling, (z >= floor - lower) & (z <= ceiling + upper)))
