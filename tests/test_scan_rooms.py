@@ -87,14 +87,6 @@ def test_a_real_room_scan_is_one_storey_with_its_room():
     assert np.abs(extent - [10.8, 4.6]).max() < 0.3, extent
 
 
-def test_generated_houses_split_into_their_storeys():
-    points, storey, room, rooms = house_scan(1)
-    storeys = split_storeys(points)
-    floors = sorted({r.layout["floor_z"] for r in rooms})
-    assert [round(s.floor_z, 1) for s in storeys] == [round(f, 1) for f in floors]
-    assert all(s.mask[storey == s.index].mean() > 0.99 for s in storeys)
-
-
 def test_bad_points_say_what_is_wrong():
     with pytest.raises(InputError, match="need an \\(n, 3\\) array"):
         split_storeys(np.zeros((10, 2)))
@@ -104,3 +96,16 @@ def test_bad_points_say_what_is_wrong():
     far = np.array([[0.0, 0.0, 0.0], [5000.0, 3000.0, 3.0]])
     with pytest.raises(InputError, match="crop the scan"):
         split_rooms(far, StoreySplit(0, 0.0, 3.0, np.ones(2, bool)))
+
+
+def test_a_generated_house_splits_into_its_storeys_and_rooms():
+    points, storey, room, rooms = house_scan(1)  # dataset_tools.houses: a roof over the upper storey
+    floors = sorted({r.layout["floor_z"] for r in rooms})
+    storeys = split_storeys(points)
+    assert [round(s.floor_z, 2) for s in storeys] == [round(f, 2) for f in floors]
+    for s in storeys:
+        assert s.mask[storey == s.index].mean() > 0.99
+        true_rooms = [k for k, r in enumerate(rooms) if floors.index(r.layout["floor_z"]) == s.index]
+        found = split_rooms(points, s)
+        assert len(found) == len(true_rooms)
+        assert min(matched_rooms(found, room, true_rooms)) >= 0.8

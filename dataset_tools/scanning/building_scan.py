@@ -21,6 +21,7 @@ MAX_ROOM_SIDE = 8.0  # m: and cut again when larger
 SLAB = 0.3  # m between a storey's ceiling and the floor above
 TREADS, TREAD_RUN, STAIR_WIDTH = 14, 0.28, 1.0  # m: a straight staircase
 NOISE = 0.005  # m: the scanner's range noise (standard deviation)
+WALL_SIDE = 0.3  # m: a house's wall points this near a room's footprint are the room's (its walls' thickness)
 STRAY = 0.002  # of the points: strays anywhere in a storey (dust, reflections)
 
 
@@ -299,10 +300,10 @@ def _stair_faces(plan: BuildingPlan) -> list:
 
 
 def house_scan(seed: int, spacing: float = 0.03, rooms=None):
-    """(points, storey, room, house): the surfaces of generated house `seed` (its rooms named in
+    """(points, storey, room, rooms): the surfaces of generated house `seed` (its rooms named in
     `rooms`, all when None) sampled every `spacing`, hidden faces too, each point's true storey
-    and room (index into `house.rooms`) the one whose footprint holds it, between that storey's
-    floor and highest ceiling."""
+    and room (index into the rooms returned) the one whose footprint holds it or whose footprint
+    is nearest within WALL_SIDE (its walls), between that storey's floor and highest ceiling."""
     house = generate_house(seed, poses=2)
     chosen = [room for room in house.rooms if rooms is None or room.room_id in rooms]
     scene = concatenate([room.mesh for room in chosen])
@@ -313,10 +314,24 @@ def house_scan(seed: int, spacing: float = 0.03, rooms=None):
     storey, truth = -np.ones(len(points), dtype=int), -np.ones(len(points), dtype=int)
     for s, (floor, top) in enumerate(zip(floors, ceilings)):
         storey[(points[:, 2] > floor - 0.1) & (points[:, 2] < top + 0.1)] = s
+    nearest, held = np.full(len(points), WALL_SIDE), np.zeros(len(points), dtype=bool)
     for k, room in enumerate(chosen):
         footprint = np.asarray(room.layout["footprint"], float)
         near = np.flatnonzero((storey == floors.index(room.layout["floor_z"]))
-                              & (points[:, :2] >= footprint.min(axis=0)).all(axis=1)
-                              & (points[:, :2] <= footprint.max(axis=0)).all(axis=1))
-        truth[near[point_in_polygon(points[near, :2], footprint)]] = k
+                              & (points[:, :2] >= footprint.min(axis=0) - WALL_SIDE).all(axis=1)
+                              & (points[:, :2] <= footprint.max(axis=0) + WALL_SIDE).all(axis=1))
+        inside = point_in_polygon(points[near, :2], footprint)
+        truth[near[inside]], held[near[inside]] = k, True
+        near, gap = near[~inside], _edge_distance(points[near[~inside], :2], footprint)
+        closer = (gap < nearest[near]) & ~held[near]
+        nearest[near[closer]] = gap[closer]
+        truth[near[closer]] = k  # its walls' faces and insides, up to WALL_SIDE out, belong to it
     return points, storey, truth, chosen
+
+
+def _edge_distance(xy: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """(n,) distance of (n, 2) points to the nearest edge of an (m, 2) polygon."""
+    a, b = polygon, np.roll(polygon, -1, axis=0)
+    ab = b - a
+    t = np.clip(np.einsum("nmk,mk->nm", xy[:, None] - a, ab) / np.maximum((ab**2).sum(axis=1), 1e-12), 0, 1)
+    return np.linalg.norm(xy[:, None] - (a + t[..., None] * ab), axis=2).min(axis=1)

@@ -2,10 +2,13 @@
 storey's free space seen from above, cut at walls and doorways.
 
 Free space is where a horizontal surface is seen from above (a floor, a ceiling, a table top:
-storeys.py's horizontal voxels); a wall fills its column from floor to ceiling and the inside of
-a wall is never seen, so walls are what is left. Furniture is not a wall: the ceiling above it
-is seen. The free space is cut into rooms at its narrow places: a room is the space within half
-a doorway of its core, the cells farther than that from any wall.
+storeys.py's horizontal voxels), on a raster aligned to the storey's walls. A wall is a column
+with points at many heights from low down to near its top (a sparse scan's wall voxels may look
+horizontal one by one); furniture is no wall (its top stays below the ceiling seen beside it),
+nor is a beam over floor the scan missed. Far from a laser scanner, where its rings of points lie
+farther apart than a cell, floors are also read on a coarser raster. The free space is cut into
+rooms at its narrow places: a room is the space within half a doorway of its core, the cells
+farther than that from any wall.
 """
 
 from dataclasses import dataclass
