@@ -206,15 +206,15 @@ def _room_faces(plan: BuildingPlan, k: int, rng: np.random.Generator) -> list:
             if lo == 0.0:  # the threshold of a doorway belongs to neither room
                 faces.append(_rect([*(start + a * along), floor], [*((b - a) * along), 0], [*outward, 0], s, -1))
     holes = _furniture(room, floor, faces, k, rng, plan.stair if s == 0 else None)
-    holes_above = [plan.stair] if s + 1 < len(plan.floors) and room.yaw_deg == 0 else []
-    holes_below = [plan.stair] if s > 0 else []
+    holes_above = [plan.stair] if s == 0 and len(plan.floors) > 1 and room.yaw_deg == 0 else []
+    holes_below = [plan.stair] if s == 1 else []  # the stairs rise from the ground floor to the first
     faces += [_rect([a, b, floor], [c - a, 0, 0], [0, d - b, 0], s, k) for a, b, c, d in
               _minus((x0, y0, x1, y1), holes + holes_below)]
     faces += [_rect([a, b, ceiling], [c - a, 0, 0], [0, d - b, 0], s, k) for a, b, c, d in
               _minus((x0, y0, x1, y1), holes_above)]
-    if s > 0:  # a railing round the stairwell
+    if s == 1:  # a railing along the stairwell's open side and its low end; the stairs arrive at its high end
         a, b, c, d = plan.stair
-        for start, u in (((a, d), (c - a, 0)), ((c, b), (0, d - b)), ((a, b), (0, d - b))):
+        for start, u in (((a, d), (c - a, 0)), ((a, b), (0, d - b))):
             if x0 <= start[0] <= x1 and y0 <= start[1] <= y1:
                 faces.append(_rect([*start, floor], [*u, 0], [0, 0, 1.0], s, k))
     return faces
