@@ -16,6 +16,7 @@ from pathlib import Path
 from dataset_tools.dataset.records import SPLITS
 from dataset_tools.errors import InputError
 from dataset_tools.files import check_output, refuse_overwrite, write_json
+from dataset_tools.formats.scans import SCAN_SUFFIXES
 from dataset_tools.options import non_negative_float, non_negative_int, positive_float, positive_int, share
 
 from . import checkpoints
@@ -121,8 +122,6 @@ def cmd_predict(args) -> int:
 
 def _is_scan(source) -> bool:
     """A scan file (any format we read), as opposed to a record folder or a scene bundle."""
-    from dataset_tools.formats.scans import SCAN_SUFFIXES
-
     return Path(source).suffix.lower() in SCAN_SUFFIXES and not Path(source).is_dir()
 
 
@@ -168,8 +167,8 @@ def cmd_reconstruct(args) -> int:
     if _is_scan(args.source):
         from .scan_reconstruct import reconstruct_scan
 
-        summary = reconstruct_scan(args.source, args.out, checkpoint, args.units, args.up, force=args.force,
-                                   progress_file=args.progress_file, progress=_print_progress)
+        summary = reconstruct_scan(args.source, args.out, checkpoint, args.units, args.up, turns=args.turns,
+                                   force=args.force, progress_file=args.progress_file, progress=_print_progress)
         for storey in summary["storeys"]:
             rooms = ", ".join(f"{room['id']} ({'' if room['layout'] else 'no '}layout)" for room in storey["rooms"])
             print(f"storey {storey['index']}: {rooms}; plan {storey['floor_plan'] or storey['problem']}")
@@ -177,7 +176,7 @@ def cmd_reconstruct(args) -> int:
     from .reconstruct import reconstruct
 
     result = reconstruct(args.source, args.out, checkpoint, progress_file=args.progress_file, force=args.force,
-                         progress=_print_progress)
+                         progress=_print_progress, turns=args.turns)
     for room in result["rooms"]:
         print(f"{room['room_id']}: {room['planes']}" + (f" ({room['problem']})" if room["problem"] else ""))
     return 0
@@ -191,7 +190,7 @@ def _add_scan_frame(parser) -> None:
     from dataset_tools.scanning.frame import AXES, UNITS
 
     scans = parser.add_argument_group("scans (their frame is found; these override it)")
-    scans.add_argument("--units", choices=UNITS, help="the file's unit of length")
+    scans.add_argument("--units", choices=list(UNITS), help="the file's unit of length")
     scans.add_argument("--up", choices=AXES, help="the file's axis that points up")
 
 
@@ -294,7 +293,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     prediction = sub.add_parser("predict", help="complete and label a record or a raw point cloud (PLY, XYZ); "
                                                 "with ArrangementNet, a floor plan")
-    prediction.add_argument("input", help="a record folder, or a point cloud (.ply, .xyz/.txt); "
+    prediction.add_argument("input", help=f"a record folder, or a scan ({' '.join(SCAN_SUFFIXES)}); "
                                           "arrangement: a dataset folder (with --storey) or a storey's labeled point "
                                           "cloud (.ply with semantic_class)")
     _add_network(prediction, tuple(NETWORKS), "to run")
@@ -344,11 +343,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     rebuild = sub.add_parser("reconstruct", help="scan, complete, extract: rooms with trajectories to structures "
                                                  "(Blender's button)")
-    rebuild.add_argument("source", help="a scan (.ply .las .laz .e57 .pcd .xyz .txt .pts .csv), a scene bundle (.npz) "
+    rebuild.add_argument("source", help=f"a scan ({' '.join(SCAN_SUFFIXES)}), a scene bundle (.npz) "
                                         "from the add-on, or a folder of generated houses")
     rebuild.add_argument("--out", required=True, help="folder for scans, predictions, planes.json per room")
-    _add_force(rebuild, "reconstruction.json, the scans and the rooms' files")
+    _add_force(rebuild, "reconstruction.json (a scan: summary.json), the scans and the rooms' files")
     _add_network(rebuild, GRID_LABELERS, "that labels the rooms")
+    _add_turns(rebuild.add_argument_group("completion network"))
     rebuild.add_argument("--progress-file", metavar="PATH",
                          help="keep {done, total, stage} in this JSON file, replaced atomically at each step, "
                               "for a program that watches (the Blender add-on)")

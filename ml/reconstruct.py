@@ -13,13 +13,14 @@ from dataset_tools.files import check_output, refuse_overwrite, write_json
 from dataset_tools.progress_file import write_progress
 
 from . import checkpoints
+from .completion.inference import TURNS
 from .networks import GRID_LABELERS, NETWORKS
 from .predict import predict
 from .structures.extract import extract_file
 
 
 def reconstruct(source, out, checkpoint=NETWORKS["completion"].shipped, progress=None, progress_file=None,
-                force: bool = False) -> dict:
+                force: bool = False, turns: int = TURNS) -> dict:
     """Every room of `source` reconstructed under `out`; returns reconstruction.json's content.
     `progress` is called with {done, total, stage} at each step, which `progress_file` holds.
     An earlier reconstruction in `out` (reconstruction.json, scans/, rooms/) is replaced only
@@ -42,7 +43,7 @@ def reconstruct(source, out, checkpoint=NETWORKS["completion"].shipped, progress
     for record in records:
         folder = out / "rooms" / record["id"]
         report(f"completing {record['room_id']}")
-        prediction = predict(out / "scans" / record["path"], checkpoint, folder, force=force)["npz"]
+        prediction = predict(out / "scans" / record["path"], checkpoint, folder, turns=turns, force=force)["npz"]
         steps["done"] += 1
         report(f"extracting {record['room_id']}")
         document = extract_file(prediction, folder, force=force)

@@ -67,7 +67,7 @@ def reconstruct_scan(path, out, checkpoint=NETWORKS["completion"].shipped, units
                         "rooms": [rooms[room.id] for room, _ in prediction.rooms if room.split.storey == storey.index]})
     summary = {"format": SUMMARY_FORMAT, "version": SUMMARY_VERSION,
                "input": {"path": str(path), "points": int(len(layout.canonical)), **_input_frame(layout)},
-               "to_canonical": np.round(layout.frame.to_canonical, 9).tolist(),
+               "to_canonical": layout.frame.to_canonical.tolist(),  # unrounded: millimetre files need every digit
                "points_file": prediction.points_file.name, "seconds": round(time.perf_counter() - started, 1),
                "storeys": storeys}
     write_json(out / "summary.json", summary)

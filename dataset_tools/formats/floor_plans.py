@@ -17,6 +17,8 @@ FLOOR_PLAN_FORMAT = "permanent-structures/floor-plan"
 FLOOR_PLAN_VERSION = 1
 OPENING_KINDS = ("door", "window")
 
+ROUNDING = 1e-3  # m: written to 4 decimals, an opening may end a little past its wall's rounded end
+
 
 class FloorPlanError(InputError):
     """A floor-plan file that is not what we write."""
@@ -86,7 +88,7 @@ def read_floor_plan(path) -> dict:
                                      "and a top above its bottom")
             for opening in properties["openings"]:
                 if (opening["kind"] not in OPENING_KINDS
-                        or not 0 <= opening["start"] < opening["end"] <= length + 1e-6
+                        or not 0 <= opening["start"] < opening["end"] <= length + ROUNDING
                         or opening["bottom"] >= opening["top"]):
                     raise FloorPlanError(f"{where} ({properties['id']}): opening {opening} lies outside the wall "
                                          f"(0 to {length:.3f} m along it) or is empty")

@@ -16,7 +16,10 @@ from ..reading import check, numbers, read_json
 
 PLANES_FORMAT = "permanent-structures/planes"
 PLANES_VERSION = 1
-OUTSIDE_TOLERANCE = 0.5  # m a plane's boundary may stray outside the grid's box
+# planes.json is in its scan's units (m, or mm, ...): tolerances are voxels of its grid, or metres
+# for planes exported from Blender (no grid)
+ON_PLANE_VOXELS, ON_PLANE = 0.2, 0.01  # how far a boundary's corners may lie off their plane
+OUTSIDE_VOXELS, OUTSIDE = 10.0, 0.5  # how far a plane's boundary may stray outside the grid's box
 
 
 class StructuresError(InputError):
@@ -57,7 +60,11 @@ def read_planes_json(path) -> dict:
     path = Path(path)
     document = read_json(path, StructuresError, PLANES_FORMAT, (PLANES_VERSION,), fix=_FIX, what="planes file")
     check(document, _PLANES, path, StructuresError, fix=_FIX)
-    bounds = document["bounds"]
+    bounds, voxel = document["bounds"], document["voxel_size"]
+    if voxel is not None and not (np.isfinite(voxel) and voxel > 0):
+        raise StructuresError(f"{path}: voxel_size {voxel} is not a positive length; {_FIX}")
+    on_plane = ON_PLANE if voxel is None else ON_PLANE_VOXELS * voxel
+    outside = OUTSIDE if voxel is None else OUTSIDE_VOXELS * voxel
     if bounds is not None:
         low, high = (numbers(bounds[key], (3,), path, StructuresError, f"bounds.{key}", _FIX)
                      for key in ("low", "high"))
@@ -72,11 +79,10 @@ def read_planes_json(path) -> dict:
             raise StructuresError(f"{where}: label {label} is not a class id (0 or more, dataset_tools.classes)")
         if len(boundary) < 2:
             raise StructuresError(f"{where}: boundary must be at least two finite [x, y, z] points")
-        if np.abs(boundary @ normal - offset).max() > 0.01:
+        if np.abs(boundary @ normal - offset).max() > on_plane:
             raise StructuresError(f"{where}: its boundary is not on its plane "
-                                  f"(off by {np.abs(boundary @ normal - offset).max():.3f} m)")
-        if bounds is not None and ((boundary < low - OUTSIDE_TOLERANCE).any()
-                                   or (boundary > high + OUTSIDE_TOLERANCE).any()):
+                                  f"(off by {np.abs(boundary @ normal - offset).max():.3g}, more than {on_plane:.3g})")
+        if bounds is not None and ((boundary < low - outside).any() or (boundary > high + outside).any()):
             raise StructuresError(f"{where} ({class_name(label)}) lies outside the grid's box "
                                   f"{low.round(2).tolist()} to {high.round(2).tolist()}")
     layout = document["layout"]

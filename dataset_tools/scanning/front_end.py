@@ -7,7 +7,7 @@ own frame; `to_file` matrices take results back into the file's frame and units,
 the scan wherever it came from. Pure numpy/scipy.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -62,6 +62,12 @@ def understand_scan(path, units: str | None = None, up: str | None = None) -> Sc
     kept = np.flatnonzero(~outside)
     if len(kept) == 0:
         raise InputError(f"{path}: every point lies outside the rooms the scan shows; is it an indoor scan?")
+    # x and y start at the rooms' corner: the same points give the same canonical frame (and the
+    # networks' grids the same voxels) wherever the file put its origin
+    corner = np.eye(4)
+    corner[:2, 3] = -canonical[kept, :2].min(axis=0)
+    frame = replace(frame, to_canonical=corner @ frame.to_canonical)
+    canonical = transform_points(canonical, corner)
     storeys = []
     rooms = []
     for storey in split_storeys(canonical[kept]):

@@ -166,7 +166,8 @@ def _moved(record: dict, to_scan: np.ndarray, scale: float) -> dict:
     if np.allclose(to_scan, np.eye(4)):
         return record
     normal, offset = transform_plane(record["normal"], record["offset"], to_scan)
-    return {**record, "normal": np.round(normal, 6).tolist(), "offset": round(offset, 6),
+    # 9 decimals: far from the file's origin (a site's coordinates) a 6-decimal normal misses its boundary
+    return {**record, "normal": np.round(normal, 9).tolist(), "offset": round(offset, 6),
             "area": round(record["area"] * scale**2, 4),
             "boundary": transform_points(np.asarray(record["boundary"], float), to_scan).round(4).tolist()}
 

@@ -1,0 +1,126 @@
+"""Scan files through `ml predict` and `ml reconstruct`, as a user runs them: a building's scan
+written as a scanner would leave it (millimetres, Y up, turned, far from the origin) gives the
+same storeys, rooms and structures as the untouched scan, every output lies on the file in its
+own frame and units, and every input point comes back labeled in input order."""
+
+import json
+
+import numpy as np
+import pytest
+
+from dataset_tools.formats.floor_plans import read_floor_plan
+from dataset_tools.formats.ply import read_point_cloud, write_point_cloud
+from dataset_tools.formats.structures import read_planes_json
+from dataset_tools.geometry import transform_plane
+from dataset_tools.scanning.building_scan import building_scan
+from ml.cli import main
+
+pytestmark = pytest.mark.slow
+
+TURN = 30.0  # degrees about up
+OFFSET = np.array([52_000.0, 1_500.0, -8_000.0])  # mm: a site's coordinates, far from the origin
+
+
+def scanner_matrix() -> np.ndarray:
+    """(4, 4) canonical metres -> the scanner's file: millimetres, its y axis up, turned TURN."""
+    c, s = np.cos(np.radians(TURN)), np.sin(np.radians(TURN))
+    y_up = np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]])
+    matrix = np.eye(4)
+    matrix[:3, :3] = 1000.0 * y_up @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    matrix[:3, 3] = OFFSET
+    return matrix
+
+
+def apply(matrix: np.ndarray, points: np.ndarray) -> np.ndarray:
+    return points @ matrix[:3, :3].T + matrix[:3, 3]
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """`ml reconstruct` of the untouched and of the scanner's file of one small building."""
+    work = tmp_path_factory.mktemp("scans")
+    points, _, _ = building_scan(2, storeys=1, size=(9.0, 6.0), points=150_000)
+    files = {"untouched": points, "scanner": apply(scanner_matrix(), points)}
+    results = {}
+    for name, cloud in files.items():
+        path = work / f"{name}.ply"
+        write_point_cloud(path, cloud, np.zeros(len(cloud), np.uint8))
+        out = work / f"{name}_out"
+        assert main(["reconstruct", str(path), "--out", str(out), "--turns", "1"]) == 0
+        results[name] = (path, out, json.loads((out / "summary.json").read_text()))
+    return results
+
+
+def test_the_scanner_file_frame_is_found_in_millimetres_with_y_up(runs):
+    _, _, summary = runs["scanner"]
+    frame = summary["input"]
+    assert (frame["units"], frame["scale"], frame["up_axis"]) == ("mm", 0.001, "+y")
+    to_canonical = np.array(summary["to_canonical"])
+    untouched = np.array(runs["untouched"][2]["to_canonical"])
+    # the scanner's file mapped to canonical lands where the untouched one does, up to quarter turns
+    corners = np.array([[0, 0, 0], [9, 0, 0], [0, 6, 0], [0, 0, 2.5]], float)
+    via_file = apply(to_canonical, apply(scanner_matrix(), corners))
+    direct = apply(untouched, corners)
+    assert np.allclose(via_file[:, 2], direct[:, 2], atol=0.01)  # the floor within 1 cm, the same up
+    turn = np.degrees(np.arctan2(*(via_file[1, :2] - via_file[0, :2])[::-1]))
+    assert min(abs((turn + 45) % 90 - 45), 90 - abs((turn + 45) % 90 - 45)) < 1.0  # the walls along x/y
+
+
+def test_the_same_storeys_rooms_and_structures_come_out(runs):
+    untouched, scanner = runs["untouched"][2], runs["scanner"][2]
+    assert len(untouched["storeys"]) == len(scanner["storeys"]) == 1
+    rooms = [sorted((r["points"], r["planes"]["wall"] > 0, r["layout"]) for r in s["rooms"]) for s in
+             (untouched["storeys"][0], scanner["storeys"][0])]
+    assert len(rooms[0]) == len(rooms[1]) >= 2
+    for a, b in zip(*rooms):
+        assert abs(a[0] - b[0]) <= 0.02 * a[0] and a[1:] == b[1:]
+    assert sum(r["layout"] for r in untouched["storeys"][0]["rooms"]) >= 1
+
+
+def test_planes_and_plans_lie_on_the_scan_in_its_own_units(runs):
+    """Every plane of the scanner's file, taken back to metres, matches one of the untouched scan's
+    of the same class (normal within 2 degrees, offset within 5 cm); each storey's plan, taken
+    through its `to_scan` and back, lies on the building. (ArrangementNet's plans themselves
+    differ between the two: the rooms' labels agree on 99.5 % of the points, and the plans turn
+    on the rest.)"""
+    planes = {}
+    for name, (_, out, _) in runs.items():
+        found = []
+        for path in sorted(out.glob("s*/s*_r*/planes.json")):
+            for plane in read_planes_json(path)["planes"]:
+                normal, offset = plane["normal"], plane["offset"]
+                if name == "scanner":
+                    normal, offset = transform_plane(normal, offset, np.linalg.inv(scanner_matrix()))
+                found.append((plane["label"], np.asarray(normal), offset))
+        planes[name] = found
+    assert planes["untouched"] and abs(len(planes["scanner"]) - len(planes["untouched"])) <= 1
+    matched = 0
+    for label, normal, offset in planes["scanner"]:
+        matched += any(other == label and other_normal @ normal > np.cos(np.radians(2)) and abs(other_offset - offset)
+                       < 0.05 for other, other_normal, other_offset in planes["untouched"])
+    assert matched >= len(planes["scanner"]) - 1
+    for name, (_, out, summary) in runs.items():  # each plan's rooms, taken to the file, then to the building
+        plan_file = out / summary["storeys"][0]["floor_plan"]
+        read_floor_plan(plan_file)
+        to_scan = np.array(json.loads(plan_file.read_text())["to_scan"])
+        assert np.allclose(to_scan, np.linalg.inv(np.array(summary["to_canonical"])), atol=1e-6)
+        back = np.linalg.inv(scanner_matrix()) if name == "scanner" else np.eye(4)
+        rings = [apply(back @ to_scan, np.c_[ring, np.zeros(len(ring))]) for ring in _room_rings(plan_file)]
+        assert rings and all((ring[:, :2] > -0.3).all() and (ring[:, :2] < [9.3, 6.3]).all() for ring in rings)
+
+
+def _room_rings(plan_file) -> list[np.ndarray]:
+    features = json.loads(plan_file.read_text())["features"]
+    return [np.array(f["geometry"]["coordinates"][0][:-1]) for f in features if f["properties"]["kind"] == "room"]
+
+
+def test_every_input_point_comes_back_labeled_in_input_order(runs):
+    for path, out, summary in runs.values():
+        points, _ = read_point_cloud(path)
+        labeled, classes = read_point_cloud(out / summary["points_file"])
+        assert np.array_equal(labeled, points)  # the file's own coordinates, in its order
+        assert (classes > 0).mean() > 0.9
+    # the same points get the same classes whichever frame the file was in
+    untouched = read_point_cloud(runs["untouched"][1] / runs["untouched"][2]["points_file"])[1]
+    scanner = read_point_cloud(runs["scanner"][1] / runs["scanner"][2]["points_file"])[1]
+    assert (untouched == scanner).mean() > 0.9
