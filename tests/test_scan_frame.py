@@ -127,6 +127,13 @@ def test_the_frame_is_json_and_lists_what_the_summary_says():
     assert np.asarray(summary["to_canonical"]).shape == (4, 4) and summary["up_axis"] in AXES
 
 
+def test_outside_rooms_answers_for_every_point_given_and_holes_are_outside():
+    points, _, _ = scan("two storeys")
+    holes = np.vstack([points, np.full((10, 3), np.nan)])
+    outside = outside_rooms(holes)
+    assert outside.shape == (len(holes),) and outside[-10:].all() and outside[:-10].mean() < 0.01
+
+
 def test_given_units_and_up_are_obeyed():
     points, _, _ = scan("house 7")
     frame = estimate_frame(points, units="mm")

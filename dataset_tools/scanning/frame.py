@@ -40,6 +40,7 @@ CAMERA_PREFERENCE = 2.0  # a camera frame's up: y where it looks along z (x righ
 VIEW_MARGIN = 0.1  # of a camera frame's depth: how far before the nearest points its origin (the camera) lies
 OPEN_SIDE = 0.2  # of the points beyond the last big plane on one side only: a scan without ceilings
 STANDING_VOTE = 0.05  # `standing`'s least vote that tells up from down
+WALL_SHARE = 0.1  # of the largest wall, for a wall to be structure (not an object) in `standing`
 CEILING_SHARE = 0.15  # of the floor's voxels a ceiling holds
 UNIT_TIE = 0.6  # ceilings within this of the best one: the lowest wins (storeys above fit feet too)
 LOW_SLAB_SHARE = 0.5  # of the floor's voxels: a plane this big lower than a room fits is a ceiling, not a table
@@ -83,12 +84,14 @@ def estimate_frame(points, units: str | None = None, up: str | None = None) -> S
     Up: the file axis whose largest planes (floors and ceilings) lie across it, its sign the way
     the objects stand (furniture, doors and frames rest on floors) or, in a scan without
     ceilings, the side of the one open end. Where the walls lie along file axes too (an aligned
-    scan) each axis is a candidate: the largest planes win, +-z unless another axis has clearly
-    (1.5 times) more. The floor's normal levels the tilt. Units: the one that puts a big plane
-    (a ceiling) 2.1 to 4.5 m above the lowest floor; in a scan without ceilings the one that
-    puts the walls' top 1.2 to 4.5 m above it, metres where metres or feet both fit (and
-    centimetres before inches). Raises FrameError for too few points, no horizontal plane or no
-    fitting unit, naming --up or --units."""
+    scan) each axis is a candidate: the largest planes times (1 + the objects' vote) squared
+    win, z preferred 1.5 times; in a camera frame (every point ahead of the origin along one
+    axis) never the axis it looks along, and y preferred where that is z. The floor's fitted
+    normal levels the tilt. Units: the one that puts a big plane (a ceiling) 2.1 to 4.5 m above
+    the lowest floor and no plane half the floor's size under 2.1 m; in a scan without ceilings
+    the one that puts the walls' top 1.2 to 4.5 m above it, metres where metres or feet both fit
+    (and centimetres before inches). Raises FrameError for too few points, no horizontal plane
+    or no fitting unit, naming --up or --units."""
     scale = None if units is None else _unit_scale(units)
     given = None if up is None else _axis_vector(up)
     points = _checked(points)
@@ -174,7 +177,8 @@ def _checked(points) -> np.ndarray:
         raise FrameError(f"points must be an (n, 3) array, not one of shape {points.shape}")
     finite = np.isfinite(points).all(axis=1)
     if finite.sum() < MIN_POINTS:
-        raise FrameError(f"{int(finite.sum())} points are too few to tell the scan's frame (at least {MIN_POINTS})")
+        raise FrameError(f"{int(finite.sum())} points are too few to tell the scan's frame (at least {MIN_POINTS}; "
+                         "neither --units nor --up stands in for them): pass the whole scan")
     return points if finite.all() else points[finite]
 
 
@@ -210,7 +214,8 @@ def _find_up(sample: Sample) -> tuple[np.ndarray, np.ndarray, str]:
         if len(frames) == 2:
             frames.append(big_planes(sample, np.cross(frames[0].direction, frames[1].direction)))
         votes = standing(sample, frames)
-        scores = [planes.masses.sum() * (1 + abs(vote)) * preference[k] for (k, planes), vote in zip(candidates, votes)]
+        scores = [planes.masses.sum() * (1 + abs(vote)) ** 2 * preference[k]  # a clear vote outweighs z's preference
+                  for (k, planes), vote in zip(candidates, votes)]
         chosen = int(np.argmax(scores))
         (k, planes), vote = candidates[chosen], votes[chosen]
         how = "planes (walls along the file's axes too: the largest planes, " + (
@@ -235,7 +240,8 @@ def _wall_planes(sample: Sample, up: np.ndarray) -> list[Planes]:
     if azimuth is None:
         return []
     u, w = basis(up)
-    return [big_planes(sample, np.cos(turn) * u + np.sin(turn) * w) for turn in (azimuth, azimuth + np.pi / 2)]
+    turns = (azimuth, azimuth + np.pi / 2)
+    return [big_planes(sample, np.cos(turn) * u + np.sin(turn) * w, share=WALL_SHARE) for turn in turns]
 
 
 def _up_or_down(sample: Sample, planes: Planes, vote: float) -> tuple[int, str]:
