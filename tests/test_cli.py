@@ -5,14 +5,18 @@ another kind than `--model`, or of a kind the command does not run, is refused b
 import numpy as np
 import pytest
 
+from dataset_tools.scanning.building_scan import building_scan
 from ml.cli import main
 from ml.networks import NETWORKS
+
+PREDICTION = "s0/s0_r0/s0_r0_prediction.npz"  # the scan's one room
 
 
 @pytest.fixture(scope="module")
 def points(tmp_path_factory):
+    """A scan of one 5 x 4 m room."""
     path = tmp_path_factory.mktemp("cloud") / "room.xyz"
-    np.savetxt(path, np.random.default_rng(0).uniform(0, 2, (2000, 3)))
+    np.savetxt(path, building_scan(0, storeys=1, size=(5.0, 4.0), points=30_000)[0], fmt="%.4f")
     return path
 
 
@@ -21,11 +25,11 @@ def test_model_alone_runs_its_shipped_weights_and_a_checkpoint_alone_its_own_kin
     shipped = str(NETWORKS["voxelcnn"].shipped)
     assert main(["predict", str(points), "--checkpoint", shipped, "--out", str(tmp_path / "file")]) == 0
     for run in ("model", "file"):
-        with np.load(tmp_path / run / "room_prediction.npz", allow_pickle=False) as arrays:
+        with np.load(tmp_path / run / PREDICTION, allow_pickle=False) as arrays:
             # the voxel CNN labels the finest level only
-            assert sorted(arrays.files) == ["class_2", "origin_2", "voxel_size_2"]
+            assert sorted(arrays.files) == ["class_2", "origin_2", "to_scan", "voxel_size_2"]
     assert main(["predict", str(points), "--turns", "1", "--out", str(tmp_path / "default")]) == 0
-    with np.load(tmp_path / "default" / "room_prediction.npz", allow_pickle=False) as arrays:
+    with np.load(tmp_path / "default" / PREDICTION, allow_pickle=False) as arrays:
         assert {"class_0", "tdf_0", "class_2", "tdf_2"} <= set(arrays.files)  # neither: the completion network
 
 

@@ -17,6 +17,7 @@ from dataset_tools.files import save_figure
 from dataset_tools.formats.ply import write_point_cloud
 from dataset_tools.houses.files import write_house
 from dataset_tools.houses.generator import generate_house
+from dataset_tools.scanning.building_scan import building_scan
 from ml.cli import build_parser as ml_parser
 from ml.cli import main as ml_main
 
@@ -26,7 +27,8 @@ REQUIRED = {  # the least each command needs besides the option under test
     "dataset_tools": {"generate": ["--out", "o", "--houses", "1"], "export": ["src", "--out", "o"],
                       "build": ["--out", "o", "--houses", "1"]},
     "ml": {"train": ["--data", "d", "--out", "o"], "predict": ["in.xyz", "--out", "o"],
-           "ablate": ["--data", "d", "--out", "o"], "evaluate": ["--data", "d"]},
+           "ablate": ["--data", "d", "--out", "o"], "evaluate": ["--data", "d"],
+           "reconstruct": ["scan.ply", "--out", "o"]},
 }
 WEIGHTS = "1 1 1 1 1 1 1 1"  # eight of --class-weights' nine
 BAD = [  # (command line, command, option, a value out of range)
@@ -48,6 +50,7 @@ BAD = [  # (command line, command, option, a value out of range)
     ("ml", "predict", "--memory-budget", "0"),
     ("ml", "predict", "--turns", "3"),
     ("ml", "evaluate", "--turns", "0"),
+    ("ml", "reconstruct", "--turns", "2.5"),
     ("ml", "ablate", "--steps", "0"),
 ]
 EARLIER = b"an earlier run's result"
@@ -101,9 +104,9 @@ def test_save_figure_writes_whole_pictures_only(tmp_path):
 
 @pytest.fixture(scope="module")
 def cloud(tmp_path_factory):
-    """A few thousand random points in a 3 m box: `predict` runs on it in seconds."""
+    """A scan of one 5 x 4 m room: `predict` runs on it in seconds."""
     path = tmp_path_factory.mktemp("cloud") / "room.xyz"
-    np.savetxt(path, np.random.default_rng(0).uniform(0, 3, (3000, 3)))
+    np.savetxt(path, building_scan(0, storeys=1, size=(5.0, 4.0), points=30_000)[0], fmt="%.4f")
     return path
 
 
@@ -153,12 +156,13 @@ def refused_then_forced(argv, out, earlier: dict, capsys) -> None:
 
 def test_predict_refuses_an_earlier_prediction(cloud, tmp_path, capsys):
     out = tmp_path / "out"
-    earlier = earlier_run(out, "room_prediction.npz", "room_prediction.png")
+    room = "s0/s0_r0/s0_r0_prediction"
+    earlier = earlier_run(out, "room_points.ply", f"{room}.npz", f"{room}.png")
     refused_then_forced(["predict", str(cloud), "--turns", "1", "--out", str(out)], out, earlier, capsys)
-    with np.load(out / "room_prediction.npz", allow_pickle=False) as arrays:
+    with np.load(out / f"{room}.npz", allow_pickle=False) as arrays:
         assert "class_2" in arrays.files
-    assert sorted(p.name for p in out.iterdir()) == ["notes.txt", *(f"room_prediction.{s}" for s in ("npz", "ply",
-                                                                                                        "png"))]
+    assert sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()) == [
+        "notes.txt", "room_points.ply", *(f"{room}.{s}" for s in ("npz", "ply", "png"))]
 
 
 def test_predict_of_a_floor_plan_refuses_an_earlier_plan_before_reading(tmp_path, capsys):

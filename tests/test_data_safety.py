@@ -144,19 +144,21 @@ def test_a_record_with_a_non_finite_value_stops_training_with_an_error(built, tm
     assert not (tmp_path / "run" / "best.pt").exists()
 
 
-@pytest.mark.parametrize("scale, count, message", [
-    (1.0, 3, "3 points; a scan of a room has thousands"),
-    (1000.0, 2000, "if the file is in millimetres or centimetres, scale it by 0.001 or 0.01"),
-    (0.01, 2000, "less than a room's 0.5 m"),
+@pytest.mark.parametrize("command, scale, count, message", [
+    ("predict", 1.0, 3, "3 points are too few to tell the scan's frame"),
+    ("predict", 1000.0, 2000, "no horizontal plane found"),  # noise: no floor whatever its units
+    ("extract", 1.0, 3, "3 points; a scan of a room has thousands"),
+    ("extract", 1000.0, 2000, "if the file is in millimetres or centimetres, scale it by 0.001 or 0.01"),
+    ("extract", 0.01, 2000, "less than a room's 0.5 m"),
 ])
-def test_a_scan_that_cannot_be_a_room_is_refused_before_any_work(tmp_path, capsys, scale, count, message):
+def test_a_scan_that_cannot_be_a_room_is_refused_before_any_work(tmp_path, capsys, command, scale, count, message):
+    """`predict` finds a scan's frame (any units, any up) and says which option fixes what it cannot
+    find; `extract` takes a labeled cloud as it is, in metres with z up."""
     cloud = tmp_path / "scan.xyz"
     np.savetxt(cloud, np.random.default_rng(0).uniform(0, 4, (count, 3)) * scale)
-    for command in (["predict", str(cloud), "--out", str(tmp_path / "p")],
-                    ["extract", str(cloud), "--out", str(tmp_path / "e")]):
-        assert networks(command) == 2
-        assert message in capsys.readouterr().err
-    assert not (tmp_path / "p").exists() and not (tmp_path / "e").exists()
+    assert networks([command, str(cloud), "--out", str(tmp_path / "out")]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
 
 
 def test_generate_into_a_file_is_refused(tmp_path, capsys):

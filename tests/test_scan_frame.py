@@ -10,6 +10,7 @@ import pytest
 
 from dataset_tools.classes import CEILING, FLOOR, OBJECT, WALL
 from dataset_tools.dataset.grids import sample_surface
+from dataset_tools.formats.scans import read_scan_file
 from dataset_tools.houses.generator import generate_house
 from dataset_tools.mesh import box, concatenate, quad
 from dataset_tools.scanning.frame import AXES, UNITS, FrameError, ScanFrame, dominant_yaw, estimate_frame, outside_rooms
@@ -163,36 +164,8 @@ def test_unknown_overrides_are_refused_by_name(units, up):
 
 
 def read_pcd(path: Path) -> np.ndarray:
-    """(n, 3) x y z of a binary_compressed PCD (LZF), NaN rows dropped: the real scans' format."""
-    raw = path.read_bytes()
-    header, start = {}, 0
-    while "DATA" not in header:
-        end = raw.index(b"\n", start)
-        words = raw[start:end].decode().split()
-        start = end + 1
-        if words and not words[0].startswith("#"):
-            header[words[0]] = words[1:]
-    assert header["DATA"] == ["binary_compressed"] and header["FIELDS"][:3] == ["x", "y", "z"]
-    size, length = np.frombuffer(raw[start:start + 8], "<u4")
-    data, i, source = bytearray(length), 0, raw[start + 8:start + 8 + size]
-    o = 0
-    while i < len(source):
-        control = source[i]
-        i += 1
-        if control < 32:  # a literal run
-            data[o:o + control + 1] = source[i:i + control + 1]
-            i, o = i + control + 1, o + control + 1
-            continue
-        run = control >> 5
-        if run == 7:
-            run, i = run + source[i], i + 1
-        back, i = o - ((control & 31) << 8) - source[i] - 1, i + 1
-        for _ in range(run + 2):  # byte by byte: a back reference may overlap what it writes
-            data[o] = data[back]
-            o, back = o + 1, back + 1
-    count = int(header["POINTS"][0])
-    points = np.stack([np.frombuffer(bytes(data[4 * count * k:4 * count * (k + 1)]), "<f4") for k in range(3)], 1)
-    return points[np.isfinite(points).all(axis=1)].astype(np.float64)
+    """(n, 3) points of a real scan, read as every command reads it."""
+    return read_scan_file(path).points
 
 
 def floor_plane(points: np.ndarray) -> np.ndarray:

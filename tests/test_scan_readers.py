@@ -167,7 +167,7 @@ def test_a_missing_package_is_named_with_the_format_that_needs_it(tmp_path):
                                                                                      [0, 0, 0], None)]),
              write_pcd(tmp_path / "scan.pcd", "binary_compressed"), write_pcd(tmp_path / "fine.pcd", "binary")]
     script = ("import sys\n"
-              "for name in ('laspy', 'lazrs', 'pye57'):\n    sys.modules[name] = None  # as in Blender\n"
+              "for name in ('laspy', 'lazrs', 'pye57'):\n    sys.modules[name] = None  # as where no wheel exists\n"
               "from dataset_tools.formats.scans import read_scan_file, PointCloudError\n"
               "for path in sys.argv[1:]:\n"
               "    try:\n        print(len(read_scan_file(path).points))\n"
@@ -177,7 +177,8 @@ def test_a_missing_package_is_named_with_the_format_that_needs_it(tmp_path):
     laz, e57, compressed, fine = result.stdout.splitlines()
     assert laz.endswith("scan.laz: reading .laz needs the laspy and lazrs packages; install them with pip install "
                         "laspy==2.7.0 lazrs==0.8.2 (pinned in requirements.txt)")
-    assert e57.endswith("scan.e57: reading .e57 needs the pye57 package; install it with pip install pye57==0.4.19 "
+    assert e57.endswith("scan.e57: reading .e57 needs the pye57 package, which has no wheel for this platform in "
+                        "the extension; in a toolkit Python, install it with pip install pye57==0.4.19 "
                         "(pinned in requirements.txt)")
     assert compressed == fine == str(len(POINTS))
 

@@ -1,14 +1,18 @@
 """Storeys and rooms of canonical scans: synthetic buildings with their truth (two storeys, a
 staircase, furniture, a room turned against the others) and a real laser scan of one room."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
-from scan_points import REAL_SCANS, pcd_xyz
 
 from dataset_tools.errors import InputError
+from dataset_tools.formats.scans import read_scan_file
 from dataset_tools.geometry import point_in_polygon, polygon_area
 from dataset_tools.scanning.building_scan import building_plan, building_scan, house_scan
 from dataset_tools.scanning.rooms import RoomSplit, StoreySplit, split_rooms, split_storeys
+
+REAL_SCANS = Path(__file__).parent / "data" / "real_scans"
 
 
 def matched_rooms(rooms: list[RoomSplit], truth: np.ndarray, true_rooms: list[int]) -> list[float]:
@@ -69,7 +73,7 @@ def test_whole_buildings_of_30_by_20_m_match_their_rooms():
 
 
 def test_a_real_room_scan_is_one_storey_with_its_room():
-    points = pcd_xyz(REAL_SCANS / "room_scan1.pcd")
+    points = read_scan_file(REAL_SCANS / "room_scan1.pcd").points
     points[:, 2] += 1.25  # canonical: the floor at z = 0 (the file is +z up, in metres)
     # its walls stand at x = -2.6 and 8.2, y = -1.5 and 3.05 (the peaks of its wall points); rays through its
     # openings reach 15 m away, which the frame's outside_rooms drops: here, what lies 0.2 m beyond its walls

@@ -56,12 +56,19 @@ class ScanLayout:
 def understand_scan(path, units: str | None = None, up: str | None = None) -> ScanLayout:
     """Read `path` and find its frame, storeys and rooms (`units`, `up`: the user's overrides)."""
     scan = read_scan_file(Path(path))
+    try:
+        return _layout(scan, units, up)
+    except InputError as error:  # the frame, storeys and rooms see points, not the file: name it
+        raise type(error)(f"{path}: {error}") from None
+
+
+def _layout(scan: Scan, units: str | None, up: str | None) -> ScanLayout:
     frame = estimate_frame(scan.points, units=units, up=up)
     canonical = frame.canonical(scan.points)
     outside = outside_rooms(canonical)
     kept = np.flatnonzero(~outside)
     if len(kept) == 0:
-        raise InputError(f"{path}: every point lies outside the rooms the scan shows; is it an indoor scan?")
+        raise InputError("every point lies outside the rooms the scan shows; is it an indoor scan?")
     # x and y start at the rooms' corner: the same points give the same canonical frame (and the
     # networks' grids the same voxels) wherever the file put its origin
     corner = np.eye(4)
@@ -78,7 +85,7 @@ def understand_scan(path, units: str | None = None, up: str | None = None) -> Sc
             if len(indices):
                 rooms.append(ScanRoom(room, indices, _turn_about_z(-room.yaw_deg)))
     if not rooms:
-        raise InputError(f"{path}: no room found in the scan (its storeys hold no free floor bounded by walls)")
+        raise InputError("no room found in the scan (its storeys hold no free floor bounded by walls)")
     return ScanLayout(scan, frame, canonical, outside, storeys, rooms)
 
 
