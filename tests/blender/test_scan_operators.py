@@ -220,3 +220,25 @@ def test_a_million_points_import_in_seconds(empty_file, tmp_path):
     seconds = time.perf_counter() - start
     print(f"\nimport of 1,000,000 points: {seconds:.2f} s")
     assert len(obj.data.vertices) == 1_000_000
+
+
+def test_reconstruct_scan_imports_every_room_and_the_plan_on_the_scan(toolkit, tmp_path):
+    """A scan in millimetres with Y up, its object moved after import: every room's structures
+    and the storey's plan come in where the scan's points are."""
+    from dataset_tools.scanning.building_scan import building_scan
+
+    points = building_scan(0, storeys=1, size=(6.0, 4.0), points=40_000)[0]
+    in_file = 1000.0 * points[:, [0, 2, 1]] * [1, 1, -1] + [2000.0, 0.0, 500.0]  # mm, the file's y up
+    path = tmp_path / "flat.ply"
+    write_point_cloud(path, in_file, np.zeros(len(in_file), np.uint8))
+    scan = imported(path)
+    scan.location = (100.0, 0.0, 0.0)
+    before = set(bpy.data.objects)
+    assert bpy.ops.pstruct.reconstruct_scan(up='AUTO') == {'FINISHED'}
+    new = [obj for obj in set(bpy.data.objects) - before if obj.type == 'MESH' and len(obj.data.vertices)]
+    layouts = [obj for obj in new if obj.name.startswith("Room layout")]
+    assert len(layouts) == 2 and new  # the two rooms closed, and the plan's model beside them
+    low, high = in_file.min(axis=0) + [100.0, 0, 0], in_file.max(axis=0) + [100.0, 0, 0]
+    for obj in new:
+        corners = np.array([obj.matrix_world @ v.co for v in obj.data.vertices])
+        assert (corners > low - 300.0).all() and (corners < high + 300.0).all(), obj.name  # within 30 cm
