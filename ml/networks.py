@@ -27,7 +27,7 @@ class Network:
     config: type  # its config dataclass; a checkpoint's "config" is the config's to_dict()
     from_checkpoint: Callable[[dict], nn.Module]  # a checkpoint's state -> the network it describes, weights not loaded
     label_record: Callable | None = None  # (model, record folder, budget, turns, encoding) -> RoomLabels
-    label_points: Callable | None = None  # (model, points (n, 3), name, budget, turns) -> RoomLabels
+    label_points: Callable | None = None  # (model, points (n, 3), box (low, high), name, budget, turns) -> RoomLabels
 
     @property
     def shipped(self) -> Path:

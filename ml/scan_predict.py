@@ -53,7 +53,7 @@ def predict_scan(path, model, out, units: str | None = None, up: str | None = No
     rooms = []
     for room in tqdm(layout.rooms, desc="labeling rooms", unit="room", disable=not progress):
         local = layout.room_points(room)
-        labels = network.label_points(model, local, room.id, budget, turns)
+        labels = network.label_points(model, local, room_box(layout, room, local), room.id, budget, turns)
         folder = room_folder(out, room)
         write_prediction([folder / f"{room.id}_prediction{suffix}" for suffix in SUFFIXES], labels,
                          layout.to_file(room))
@@ -61,6 +61,14 @@ def predict_scan(path, model, out, units: str | None = None, up: str | None = No
         rooms.append((room, labels))
     write_point_cloud(points_file, layout.scan.points, classes)
     return ScanPrediction(layout, rooms, classes, points_file)
+
+
+def room_box(layout: ScanLayout, room: ScanRoom, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(low, high) of the room in its own frame: its points' extent across, its storey's floor to
+    ceiling up. Records' grids start at their room's floor, which puts the floor at a voxel's
+    centre; a scan's lowest points (noise, reflections under the floor) would shift it off."""
+    storey = next(s for s in layout.storeys if s.index == room.split.storey)
+    return (np.r_[local[:, :2].min(axis=0), storey.floor_z], np.r_[local[:, :2].max(axis=0), storey.ceiling_z])
 
 
 def point_classes(labels: RoomLabels, points: np.ndarray) -> np.ndarray:

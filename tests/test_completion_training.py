@@ -221,21 +221,24 @@ def test_evaluate_writes_table_2_as_json_markdown_and_pictures(dataset, tmp_path
 
 
 @pytest.mark.slow
-def test_predict_on_a_raw_point_cloud_and_on_a_record(dataset, tmp_path):
+def test_predict_on_a_record_and_on_its_scan_file(dataset, tmp_path):
+    """A record runs as it is; its scan.ply, as a user's file, through the front end, room by room."""
+    from ml.cli import main
     from ml.predict import predict
 
     best = train(dataset, tmp_path / "run", TrainConfig(steps=2, batch_size=1, val_every=2, augment=False), SMALL,
                  progress=False)
     record = next((dataset / "records").iterdir())
-    for source in (record / "scan.ply", record):
-        result = predict(source, best, tmp_path / "prediction")
-        with np.load(result["npz"], allow_pickle=False) as arrays:
+    assert main(["predict", str(record / "scan.ply"), "--checkpoint", str(best), "--turns", "1",
+                 "--out", str(tmp_path / "scan")]) == 0
+    predictions = [predict(record, best, tmp_path / "record")["npz"],
+                   *sorted((tmp_path / "scan").glob("s0/s0_r*/s0_r*_prediction.npz"))]
+    assert len(predictions) >= 2
+    for npz in predictions:
+        with np.load(npz, allow_pickle=False) as arrays:
             assert (arrays["class_2"].shape == arrays["tdf_2"].shape
                     and arrays["class_2"].shape[0] == 2 * arrays["class_1"].shape[0])
-        assert result["npz"].with_suffix(".ply").exists() and result["npz"].with_suffix(".png").exists()
-    xyz = tmp_path / "points.xyz"
-    np.savetxt(xyz, np.random.default_rng(0).uniform(0, 2, (500, 3)))
-    assert predict(xyz, best, tmp_path / "prediction")["npz"].exists()
+        assert npz.with_suffix(".ply").exists() and npz.with_suffix(".png").exists()
 
 
 @pytest.mark.slow

@@ -68,10 +68,15 @@ def test_predict_uses_the_default_model_on_a_scan_ply(room, tmp_path):
     done = subprocess.run([sys.executable, "-m", "ml", "predict", str(scan), "--out", str(tmp_path)],
                           capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
-    with np.load(tmp_path / "scan_prediction.npz", allow_pickle=False) as arrays:
-        finest = arrays["class_2"]
+    predictions = sorted(tmp_path.glob("s0/s0_r*/s0_r*_prediction.npz"))  # the scan's rooms, found by the front end
+    assert predictions and (tmp_path / "scan_points.ply").exists()
+    finest = []
+    for npz in predictions:
+        with np.load(npz, allow_pickle=False) as arrays:
+            finest.append(arrays["class_2"].ravel())
+        assert npz.with_suffix(".png").stat().st_size > 0
+    finest = np.concatenate(finest)
     assert (finest == 1).sum() > 500 and (finest == 6).sum() > 500  # floor and walls completed
-    assert (tmp_path / "scan_prediction.png").stat().st_size > 0
 
 
 @pytest.mark.slow

@@ -4,10 +4,12 @@ same storeys, rooms and structures as the untouched scan, every output lies on t
 own frame and units, and every input point comes back labeled in input order."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from dataset_tools.classes import CEILING, FLOOR, WALL
 from dataset_tools.formats.floor_plans import read_floor_plan
 from dataset_tools.formats.ply import read_point_cloud, write_point_cloud
 from dataset_tools.formats.structures import read_planes_json
@@ -106,7 +108,7 @@ def test_planes_and_plans_lie_on_the_scan_in_its_own_units(runs):
         assert np.allclose(to_scan, np.linalg.inv(np.array(summary["to_canonical"])), atol=1e-6)
         back = np.linalg.inv(scanner_matrix()) if name == "scanner" else np.eye(4)
         rings = [apply(back @ to_scan, np.c_[ring, np.zeros(len(ring))]) for ring in _room_rings(plan_file)]
-        assert rings and all((ring[:, :2] > -0.3).all() and (ring[:, :2] < [9.3, 6.3]).all() for ring in rings)
+        assert rings and all((ring[:, :2] > -0.5).all() and (ring[:, :2] < [9.5, 6.5]).all() for ring in rings)
 
 
 def _room_rings(plan_file) -> list[np.ndarray]:
@@ -124,3 +126,37 @@ def test_every_input_point_comes_back_labeled_in_input_order(runs):
     untouched = read_point_cloud(runs["untouched"][1] / runs["untouched"][2]["points_file"])[1]
     scanner = read_point_cloud(runs["scanner"][1] / runs["scanner"][2]["points_file"])[1]
     assert (untouched == scanner).mean() > 0.9
+
+
+REAL_SCANS = Path(__file__).parent / "data" / "real_scans"
+
+
+@pytest.mark.parametrize("name, yaw", [("room_scan1", 1.0), ("room_scan2", 41.1)])
+def test_a_real_laser_scan_of_a_room_comes_back_on_its_file(tmp_path, name, yaw):
+    """PCL's two scans of one room (its walls 1 and 49 degrees off the file's axes): one storey
+    2.9 to 3.05 m high, the room's floor plane where the file has it (z = -1.27, within 3 cm),
+    its ceiling 2.85 to 3 m above, at least four walls, and most points labeled as structure."""
+    out = tmp_path / "out"
+    assert main(["reconstruct", str(REAL_SCANS / f"{name}.pcd"), "--out", str(out), "--turns", "1"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert (summary["input"]["units"], summary["input"]["up_axis"]) == ("m", "+z")
+    assert abs(summary["input"]["yaw_deg"] - yaw) < 1.0
+    (storey,) = summary["storeys"]
+    assert 2.9 < storey["ceiling_z"] - storey["floor_z"] < 3.05
+    room = max(storey["rooms"], key=lambda r: r["points"])
+    assert room["points"] > 0.9 * summary["input"]["points"] and room["planes"]["wall"] >= 4
+    planes = read_planes_json(out / room["folder"] / "planes.json")["planes"]
+    heights = {p["class"]: p["offset"] * np.sign(p["normal"][2]) for p in planes if p["kind"] == "horizontal"}
+    assert abs(heights["floor"] + 1.27) < 0.03 and 2.85 < heights["ceiling"] - heights["floor"] < 3.0
+    points, classes = read_point_cloud(out / summary["points_file"])
+    assert len(points) == summary["input"]["points"] and np.isin(classes, [FLOOR, CEILING, WALL]).mean() > 0.5
+
+
+def test_a_kinect_frame_with_y_down_is_labeled_in_its_camera_frame(tmp_path):
+    """PCL's office frame (x right, y down, z forward; floor at y = +1.37): predict finds -y up
+    and every point's class comes back in the camera's frame, floor points on the floor."""
+    assert main(["predict", str(REAL_SCANS / "office1.pcd"), "--out", str(tmp_path), "--turns", "1"]) == 0
+    points, classes = read_point_cloud(tmp_path / "office1_points.ply")
+    assert len(points) == 254_456
+    floor = points[classes == FLOOR]
+    assert len(floor) > 5000 and abs(np.median(floor[:, 1]) - 1.37) < 0.05

@@ -104,10 +104,12 @@ def test_short_training_run_lowers_the_loss_and_predicts_on_a_ply(dataset, tmp_p
     done = subprocess.run([sys.executable, "-m", "ml", "predict", str(scan), "--checkpoint", str(best),
                            "--out", str(tmp_path / "p")], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
-    with np.load(tmp_path / "p" / "scan_prediction.npz", allow_pickle=False) as arrays:
-        classes = arrays["class_2"]
-        assert float(arrays["voxel_size_2"]) == 0.05
-    assert (classes > 0).sum() > 1000, "every scanned voxel gets a class"
+    classes = []
+    for npz in sorted((tmp_path / "p").glob("s0/s0_r*/s0_r*_prediction.npz")):  # the scan's rooms
+        with np.load(npz, allow_pickle=False) as arrays:
+            classes.append(arrays["class_2"].ravel())
+            assert float(arrays["voxel_size_2"]) == 0.05
+    assert classes and (np.concatenate(classes) > 0).sum() > 1000, "every scanned voxel gets a class"
     evaluation = subprocess.run([sys.executable, "-m", "ml", "evaluate", "--data", str(dataset),
                                  "--checkpoint", str(best), "--split", "all", "--json", str(tmp_path / "e.json")],
                                 capture_output=True, text=True)

@@ -110,9 +110,10 @@ def label_record(model, folder: Path, budget: int = DEFAULT_BUDGET, turns: int =
     return _room_labels(model, sample.inputs, record_specs(folder), sample.record, budget, turns)
 
 
-def label_points(model, points: np.ndarray, name: str, budget: int = DEFAULT_BUDGET, turns: int = TURNS) -> RoomLabels:
-    """A raw point cloud's room completed and labeled, on the grids of its bounding box."""
-    inputs, specs = encode_points(points)
+def label_points(model, points: np.ndarray, box, name: str, budget: int = DEFAULT_BUDGET,
+                 turns: int = TURNS) -> RoomLabels:
+    """A scanned room completed and labeled on the grids of its `box` (floor to ceiling)."""
+    inputs, specs = encode_points(points, box)
     return _room_labels(model, inputs, specs, name, budget, turns)
 
 

@@ -98,12 +98,13 @@ def model_inputs(scan_channels: list[np.ndarray], occupied_finest: np.ndarray, d
     return inputs
 
 
-def encode_points(points: np.ndarray, settings: ExportSettings = ExportSettings()):
-    """(inputs per level (10, x, y, z), specs): the export's encoding of a raw scan, with the
-    room-frame, column and line channels of its points' bounding box, as a record gets them."""
+def encode_points(points: np.ndarray, box, settings: ExportSettings = ExportSettings()):
+    """(inputs per level (10, x, y, z), specs): the export's encoding of a scanned room whose
+    floor, walls and ceiling span `box` ((low, high), m), with the room-frame, column and line
+    channels of that box, as a record gets them from its room."""
     if len(points) == 0:
         raise InputError("the point cloud is empty")
-    specs = room_specs(points.min(axis=0), points.max(axis=0), settings.voxel_sizes, settings.memory_budget)
+    specs = room_specs(*box, settings.voxel_sizes, settings.memory_budget)
     occupied = occupancy(points, specs[-1])
     channels = [np.stack([field / settings.d_max, surface_channel(field, settings.d_max)])
                 for field in scan_fields(occupied, len(specs), settings.d_max)]

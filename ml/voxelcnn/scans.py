@@ -66,13 +66,13 @@ def label_record(model: VoxelCNN, folder: Path, budget: int, turns: int, encodin
     return _labels(model, grid.density, specs, Path(folder).name)
 
 
-def label_points(model: VoxelCNN, points: np.ndarray, name: str, budget: int, turns: int) -> RoomLabels:
-    """A raw point cloud's voxels labeled on the grids a record of its bounding box would have,
-    its points thinned as the export thins a scan first."""
+def label_points(model: VoxelCNN, points: np.ndarray, box, name: str, budget: int, turns: int) -> RoomLabels:
+    """A scanned room's voxels labeled on the grids a record of its `box` (floor to ceiling)
+    would have, its points thinned as the export thins a scan first."""
     if len(points) == 0:
         raise InputError("the point cloud is empty")
     settings = ExportSettings()
-    specs = room_specs(points.min(axis=0), points.max(axis=0), settings.voxel_sizes, settings.memory_budget)
+    specs = room_specs(*box, settings.voxel_sizes, settings.memory_budget)
     spec = specs[-1]
     return _labels(model, density_grid(thin_like_export(points), spec.origin, spec.voxel_size, spec.shape), specs, name)
 
