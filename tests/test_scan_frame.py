@@ -13,6 +13,7 @@ from dataset_tools.dataset.grids import sample_surface
 from dataset_tools.formats.scans import read_scan_file
 from dataset_tools.houses.generator import generate_house
 from dataset_tools.mesh import box, concatenate, quad
+from dataset_tools.scanning.building_scan import building_scan
 from dataset_tools.scanning.frame import AXES, UNITS, FrameError, ScanFrame, dominant_yaw, estimate_frame, outside_rooms
 
 REAL = Path(__file__).parent / "data" / "real_scans"
@@ -226,3 +227,13 @@ def test_the_far_rays_of_the_laser_scan_are_set_aside_and_the_room_kept():
 def test_the_kinect_frame_is_metres_minus_y_up():
     frame = estimate_frame(read_pcd(REAL / "office1.pcd"))
     assert (frame.units, frame.up_axis) == ("m", "-y")
+
+
+@pytest.mark.slow
+def test_a_whole_buildings_sparse_walls_keep_its_rooms_inside():
+    """0.8 M points over a 30 x 20 m two-storey building (under one point per 5 cm column): its
+    sparse walls close few rings from above, its ceilings do; under 1 % of the rooms' points and
+    the building's strays stay with it."""
+    points, _, room = building_scan(0, storeys=2, size=(30.0, 20.0), points=800_000)
+    outside = outside_rooms(estimate_frame(points).canonical(points))
+    assert outside[room >= 0].mean() < 0.01

@@ -5,7 +5,7 @@ the walls seen from above, so a room of any shape and a building of any size wor
 import numpy as np
 from scipy import ndimage
 
-from .surfaces import Sample, big_planes
+from .surfaces import NORMAL_REACH, Sample, big_planes
 
 OUTSIDE_MARGIN = 0.5  # m beyond the walls seen from above: outside the rooms
 FOOTPRINT_CELL = 0.1  # m of the top-down grid of walls
@@ -13,6 +13,7 @@ FOOTPRINT_CELLS = 4_000_000
 SPARSE_BEYOND = 0.1  # of the points per cell between the outermost walls: behind one, a space only glimpsed
 DENSITY_CELL = 0.25  # m of the top-down cells the points per cell are counted in
 MIN_ENCLOSED = 1.0  # m2 a wall component must enclose to be the walls of rooms
+OVERHEAD = 1.8  # m above the lowest floor: horizontal surfaces this high are ceilings and upper floors
 
 
 def beyond_rooms(sample: Sample, points: np.ndarray) -> np.ndarray:
@@ -22,11 +23,17 @@ def beyond_rooms(sample: Sample, points: np.ndarray) -> np.ndarray:
     walls = np.abs(sample.normals[:, 2]) < np.sin(np.radians(15))
     if walls.sum() < 20:
         return np.zeros(len(points), bool)
-    return _beyond_footprint(sample.points[walls, :2], points) | _beyond_outer_walls(sample, points)
+    overhead = (np.abs(sample.normals[:, 2]) > np.cos(np.radians(15))) & (sample.points[:, 2] > OVERHEAD)
+    return (_beyond_footprint(sample.points[walls, :2], sample.points[overhead, :2], points, sample.voxel)
+            | _beyond_outer_walls(sample, points))
 
 
-def _beyond_footprint(xy: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Outside a top-down grid of the wall points `xy`, gaps of a door closed, filled inside."""
+def _beyond_footprint(xy: np.ndarray, overhead: np.ndarray, points: np.ndarray, voxel: float) -> np.ndarray:
+    """Outside a top-down grid of the wall points `xy` (gaps of a door closed, filled inside) and
+    of the ceilings `overhead` (x, y) grown by NORMAL_REACH voxels (within that of a wall their
+    normals lean, so they stop that short of it), when the walls enclose a room at all: a
+    building's sparse walls seldom close every ring, but rays through its windows find no
+    ceiling outside."""
     low, high = xy.min(axis=0) - 2 * OUTSIDE_MARGIN, xy.max(axis=0) + 2 * OUTSIDE_MARGIN
     cell = max(FOOTPRINT_CELL, float(np.sqrt((high - low).prod() / FOOTPRINT_CELLS)))
     shape = np.ceil((high - low) / cell).astype(int) + 1
@@ -36,8 +43,14 @@ def _beyond_footprint(xy: np.ndarray, points: np.ndarray) -> np.ndarray:
     disk = np.hypot(*np.mgrid[-reach:reach + 1, -reach:reach + 1]) <= reach
     closed = ndimage.binary_closing(np.pad(occupied, reach + 1), disk)[reach + 1:-reach - 1, reach + 1:-reach - 1]
     footprint = _enclosing(closed, cell)
-    if footprint is None:
+    if footprint is None:  # walls that enclose nothing (a single view of a corner): no rooms to be outside of
         return np.zeros(len(points), bool)
+    covered = np.zeros(shape, bool)
+    at = np.floor((overhead - low) / cell).astype(int)
+    covered[tuple(at[((at >= 0) & (at < shape)).all(axis=1)].T)] = True
+    covered = ndimage.binary_closing(np.pad(covered, reach + 1), disk)[reach + 1:-reach - 1, reach + 1:-reach - 1]
+    covered = ndimage.binary_dilation(covered, iterations=max(1, int(round(NORMAL_REACH * voxel / cell))))
+    footprint = ndimage.binary_fill_holes(footprint | covered)
     distance = ndimage.distance_transform_edt(~footprint) * cell
     at = np.floor((points[:, :2] - low) / cell).astype(int)
     within = ((at >= 0) & (at < shape)).all(axis=1)
