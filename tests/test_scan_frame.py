@@ -229,7 +229,6 @@ def test_the_kinect_frame_is_metres_minus_y_up():
     assert (frame.units, frame.up_axis) == ("m", "-y")
 
 
-@pytest.mark.slow
 def test_a_whole_buildings_sparse_walls_keep_its_rooms_inside():
     """0.8 M points over a 30 x 20 m two-storey building (under one point per 5 cm column): its
     sparse walls close few rings from above, its ceilings do; under 1 % of the rooms' points and
