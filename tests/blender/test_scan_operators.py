@@ -2,13 +2,15 @@
 a labeled PLY that the toolkit and Blender's own PLY importer read back."""
 
 import importlib
+import subprocess
 import time
+from pathlib import Path
 
 import bmesh
 import bpy
 import numpy as np
 import pytest
-from conftest import EXTENSION_MODULE
+from conftest import EXTENSION_MODULE, TOOLKIT_PYTHON
 from scene_helpers import select
 
 from dataset_tools.classes import BY_NAME, WALL
@@ -225,11 +227,12 @@ def test_a_million_points_import_in_seconds(empty_file, tmp_path):
 def test_reconstruct_scan_imports_every_room_and_the_plan_on_the_scan(toolkit, tmp_path):
     """A scan in millimetres with Y up, its object moved after import: every room's structures
     and the storey's plan come in where the scan's points are."""
-    from dataset_tools.scanning.building_scan import building_scan
-
-    points = building_scan(0, storeys=1, size=(6.0, 4.0), points=40_000)[0]
+    path, made = tmp_path / "flat.ply", tmp_path / "flat.npy"
+    subprocess.run([str(TOOLKIT_PYTHON), "-c", "import sys, numpy; from dataset_tools.scanning.building_scan import "
+                    "building_scan; numpy.save(sys.argv[1], building_scan(0, 1, (6.0, 4.0), 40_000)[0])", str(made)],
+                   check=True, cwd=Path(__file__).parents[2])  # the generator needs scipy, which Blender lacks
+    points = np.load(made, allow_pickle=False)
     in_file = 1000.0 * points[:, [0, 2, 1]] * [1, 1, -1] + [2000.0, 0.0, 500.0]  # mm, the file's y up
-    path = tmp_path / "flat.ply"
     write_point_cloud(path, in_file, np.zeros(len(in_file), np.uint8))
     scan = imported(path)
     scan.location = (100.0, 0.0, 0.0)
@@ -242,3 +245,20 @@ def test_reconstruct_scan_imports_every_room_and_the_plan_on_the_scan(toolkit, t
     for obj in new:
         corners = np.array([obj.matrix_world @ v.co for v in obj.data.vertices])
         assert (corners > low - 300.0).all() and (corners < high + 300.0).all(), obj.name  # within 30 cm
+
+
+@pytest.mark.parametrize("name, count, coloured", [("room_scan1.pcd", 112_586, False),
+                                                   ("pumpAVisualReferenceImage.e57", 155_201, True),
+                                                   ("office1.pcd", 254_456, True)])
+def test_real_scans_import_in_place_with_their_colours(empty_file, tmp_path, name, count, coloured):
+    """PCL's LZF-compressed PCDs and libE57's E57 (read with the pye57 the extension carries):
+    every valid point at the file's coordinates, and its colours out again with the labels."""
+    path = Path(__file__).parents[1] / "data" / "real_scans" / name
+    scan = imported(path)
+    assert len(scan.data.vertices) == count
+    positions = np.zeros(3 * count)
+    scan.data.vertices.foreach_get("co", positions)
+    assert np.allclose(positions.reshape(-1, 3), read_scan_file(path).points, atol=1e-4)
+    out = tmp_path / "labeled.ply"
+    assert bpy.ops.pstruct.export_labeled_scan(filepath=str(out)) == {'FINISHED'}
+    assert (b"property uchar red" in out.read_bytes().split(b"end_header")[0]) == coloured
