@@ -41,7 +41,36 @@ def _active_room(context):
     return next((room for room in rooms if obj is not None and obj.name in room.all_objects), None)
 
 
-class PSTRUCT_OT_reconstruct(ToolkitProcess, bpy.types.Operator):
+class _Reconstruction(ToolkitProcess):
+    """What both reconstructions share: the toolkit checkout they run `ml reconstruct` in, the
+    network's checkpoint, and what a cancel leaves."""
+
+    checkpoint: StringProperty(name="Checkpoint", subtype='FILE_PATH',
+                               description="Completion network (default: the shipped model)")
+
+    def toolkit_python_and_folder(self, context) -> tuple[str, Path] | None:
+        """(the toolkit's Python, its checkout), or None after reporting how to set it."""
+        python = toolkit_python(context)
+        if not python or not Path(python).exists():
+            self.report({'ERROR'}, "Set the toolkit's Python in Preferences > Add-ons > Permanent Structures "
+                                   "(the .venv/bin/python of a checkout, `make install`): reconstruction needs torch, "
+                                   "which Blender's Python lacks")
+            return None
+        folder = toolkit_folder(python)
+        if folder is None:
+            self.report({'ERROR'}, f"{python} is not the Python of a toolkit checkout (no ml/ above it); "
+                                   "point the preference at the checkout's .venv/bin/python")
+            return None
+        return python, folder
+
+    def checkpoint_arguments(self) -> list[str]:
+        return ["--checkpoint", bpy.path.abspath(self.checkpoint)] if self.checkpoint else []
+
+    def cancelled_message(self) -> str:
+        return "Reconstruction cancelled; nothing was imported"
+
+
+class PSTRUCT_OT_reconstruct(_Reconstruction, bpy.types.Operator):
     """Reconstruct the active room from its trajectory: scan, complete and label with the
     network, extract planes and layout, and import them as editable structures"""
 
@@ -51,25 +80,16 @@ class PSTRUCT_OT_reconstruct(ToolkitProcess, bpy.types.Operator):
 
     room: StringProperty(name="Room",
                          description="Room collection to reconstruct (default: the active collection's or object's)")
-    checkpoint: StringProperty(name="Checkpoint", subtype='FILE_PATH',
-                               description="Completion network (default: the shipped model)")
     import_prediction: BoolProperty(name="Import Prediction", default=True,
                                     description="Also import the labeled, completed voxels")
 
     def toolkit_command(self, context):
         """Check and gather the room; returns the command to run and the folder of its packages, or None after
         reporting why not."""
-        python = toolkit_python(context)
-        if not python or not Path(python).exists():
-            self.report({'ERROR'}, "Set the toolkit's Python in Preferences > Add-ons > Permanent Structures "
-                                   "(the .venv/bin/python of a checkout, `make install`): reconstruction needs torch, "
-                                   "which Blender's Python lacks")
+        found = self.toolkit_python_and_folder(context)
+        if found is None:
             return None
-        self._folder = toolkit_folder(python)
-        if self._folder is None:
-            self.report({'ERROR'}, f"{python} is not the Python of a toolkit checkout (no ml/ above it); "
-                                   "point the preference at the checkout's .venv/bin/python")
-            return None
+        python, folder = found
         room = bpy.data.collections.get(self.room) if self.room else _active_room(context)
         if room is None or room not in room_collections(context.scene):
             self.report({'ERROR'}, f"No room collection {self.room!r}" if self.room else
@@ -88,12 +108,7 @@ class PSTRUCT_OT_reconstruct(ToolkitProcess, bpy.types.Operator):
         self._out, self._room = work / "out", room
         self.progress_title = f"Reconstructing {room.name}"
         command = [python, "-m", "ml", "reconstruct", str(work / "scene.npz"), "--out", str(self._out)]
-        if self.checkpoint:
-            command += ["--checkpoint", bpy.path.abspath(self.checkpoint)]
-        return command, self._folder
-
-    def cancelled_message(self) -> str:
-        return "Reconstruction cancelled; nothing was imported"
+        return command + self.checkpoint_arguments(), folder
 
     def toolkit_finished(self, context):
         result = json.loads((self._out / "reconstruction.json").read_text())
@@ -117,7 +132,7 @@ AXES = [('AUTO', "Find", "Found from the floors and ceilings")] + [
     (a, a, f"The file's {a} axis points up") for a in ("+x", "-x", "+y", "-y", "+z", "-z")]
 
 
-class PSTRUCT_OT_reconstruct_scan(ToolkitProcess, bpy.types.Operator):
+class PSTRUCT_OT_reconstruct_scan(_Reconstruction, bpy.types.Operator):
     """Reconstruct the active scan: its storeys and rooms, each room's structures and each
     storey's floor plan, imported on the scan"""
 
@@ -127,16 +142,12 @@ class PSTRUCT_OT_reconstruct_scan(ToolkitProcess, bpy.types.Operator):
 
     units: bpy.props.EnumProperty(name="Units", items=UNITS, description="The scan file's unit of length")
     up: bpy.props.EnumProperty(name="Up Axis", items=AXES, description="The scan file's axis that points up")
-    checkpoint: StringProperty(name="Checkpoint", subtype='FILE_PATH',
-                               description="Completion network (default: the shipped model)")
 
     def toolkit_command(self, context):
-        python = toolkit_python(context)
-        self._folder = toolkit_folder(python) if python and Path(python).exists() else None
-        if self._folder is None:
-            self.report({'ERROR'}, "Set the toolkit's Python in Preferences > Add-ons > Permanent Structures to the "
-                                   ".venv/bin/python of a checkout (`make install`): reconstruction needs its torch")
+        found = self.toolkit_python_and_folder(context)
+        if found is None:
             return None
+        python, folder = found
         scan = context.active_object
         if scan is None or SOURCE not in scan or not Path(scan[SOURCE]).is_file():
             self.report({'ERROR'}, "Make an imported scan active (File > Import > Scan); its file must still be there")
@@ -147,12 +158,7 @@ class PSTRUCT_OT_reconstruct_scan(ToolkitProcess, bpy.types.Operator):
         command = [python, "-m", "ml", "reconstruct", scan[SOURCE], "--out", str(self._out)]
         command += [] if self.units == 'AUTO' else ["--units", self.units]
         command += [] if self.up == 'AUTO' else ["--up", self.up]
-        if self.checkpoint:
-            command += ["--checkpoint", bpy.path.abspath(self.checkpoint)]
-        return command, self._folder
-
-    def cancelled_message(self) -> str:
-        return "Reconstruction cancelled; nothing was imported"
+        return command + self.checkpoint_arguments(), folder
 
     def toolkit_finished(self, context):
         summary = json.loads((self._out / "summary.json").read_text())

@@ -262,3 +262,15 @@ def test_real_scans_import_in_place_with_their_colours(empty_file, tmp_path, nam
     out = tmp_path / "labeled.ply"
     assert bpy.ops.pstruct.export_labeled_scan(filepath=str(out)) == {'FINISHED'}
     assert (b"property uchar red" in out.read_bytes().split(b"end_header")[0]) == coloured
+
+
+def test_reconstruct_scan_says_what_it_needs(toolkit, scan_file):
+    """Without an imported scan active it names File > Import > Scan; without the toolkit's
+    Python, the preference to set."""
+    bpy.ops.mesh.primitive_cube_add()
+    with pytest.raises(RuntimeError, match=r"Make an imported scan active \(File > Import > Scan\)"):
+        bpy.ops.pstruct.reconstruct_scan()
+    imported(scan_file[0])
+    toolkit.toolkit_python = ""
+    with pytest.raises(RuntimeError, match="Set the toolkit's Python in Preferences"):
+        bpy.ops.pstruct.reconstruct_scan()
