@@ -14,7 +14,7 @@ from bpy.props import BoolProperty, FloatVectorProperty, IntProperty, StringProp
 
 from ..dataset_tools.formats.bundles import write_bundle
 from .dataset_gather import gather
-from .toolkit_process import ToolkitProcess, toolkit_python
+from .toolkit_process import ToolkitProcess
 
 EXTENSION_ROOT = Path(__file__).resolve().parent.parent  # holds dataset_tools/
 
@@ -44,11 +44,8 @@ class PSTRUCT_OT_export_dataset(ToolkitProcess, bpy.types.Operator):
     def toolkit_command(self, context):
         """Check and gather; returns the command to run and the folder of its packages, or None after
         reporting why not."""
-        python = toolkit_python(context)
-        if not python or not Path(python).exists():
-            self.report({'ERROR'}, "Set the toolkit's Python in Preferences > Add-ons > Permanent Structures "
-                                   "(the .venv/bin/python that `make install` creates); Blender's own Python "
-                                   "has no Embree")
+        python = self.checked_toolkit_python(context, "Blender's own Python has no Embree")
+        if python is None:
             return None
         if not self.directory:
             self.report({'ERROR'}, "Choose a dataset folder")

@@ -20,7 +20,7 @@ from ..dataset_tools.formats.bundles import write_bundle
 from .dataset_gather import gather
 from .house_objects import LAYOUT, room_collections
 from .scan_operators import SOURCE
-from .toolkit_process import ToolkitProcess, toolkit_python
+from .toolkit_process import ToolkitProcess
 
 
 def toolkit_folder(python: str) -> Path | None:
@@ -50,11 +50,8 @@ class _Reconstruction(ToolkitProcess):
 
     def toolkit_python_and_folder(self, context) -> tuple[str, Path] | None:
         """(the toolkit's Python, its checkout), or None after reporting how to set it."""
-        python = toolkit_python(context)
-        if not python or not Path(python).exists():
-            self.report({'ERROR'}, "Set the toolkit's Python in Preferences > Add-ons > Permanent Structures "
-                                   "(the .venv/bin/python of a checkout, `make install`): reconstruction needs torch, "
-                                   "which Blender's Python lacks")
+        python = self.checked_toolkit_python(context, "reconstruction needs torch, which Blender's Python lacks")
+        if python is None:
             return None
         folder = toolkit_folder(python)
         if folder is None:

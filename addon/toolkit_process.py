@@ -76,6 +76,16 @@ class ToolkitProcess:
 
     kept_outputs = ()
 
+    def checked_toolkit_python(self, context, why: str) -> str | None:
+        """The Toolkit Python preference, or None after reporting how to set it; `why` says what
+        the command needs of it that Blender's own Python lacks."""
+        python = toolkit_python(context)
+        if not python or not Path(python).exists():
+            self.report({'ERROR'}, "Set the toolkit's Python in Preferences > Add-ons > Permanent Structures "
+                                   f"(the .venv/bin/python that `make install` creates); {why}")
+            return None
+        return python
+
     def work_folder(self) -> Path:
         """A new temporary folder for this run: the command's input, progress file and stderr."""
         self._work = Path(tempfile.mkdtemp(prefix=f"pstruct-{self.bl_idname.rsplit('.', 1)[-1]}-"))

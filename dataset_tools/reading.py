@@ -23,6 +23,26 @@ def first_line(error: BaseException, limit: int = 120) -> str:
     return (str(error).splitlines() or [type(error).__name__])[0][:limit]
 
 
+def number_rows(path, lines: list[str], first: int, width: int, meaning: str, error) -> np.ndarray:
+    """(len(lines), width) float64 of text lines of numbers, line `first` of `path` the first of
+    them; `error` names the first line that does not hold `width` numbers (`meaning` says what they are)."""
+    try:
+        rows = np.loadtxt(lines, ndmin=2, comments=None) if lines else np.zeros((0, width))
+    except ValueError:
+        rows = np.zeros((len(lines), 0))
+    if rows.shape != (len(lines), width):
+        k = next((k for k, line in enumerate(lines) if not _holds_numbers(line, width)), 0)
+        raise error(f"{path}:{first + k}: expected {width} numbers ({meaning}), found '{lines[k].strip()[:60]}'")
+    return rows
+
+
+def _holds_numbers(line: str, count: int) -> bool:
+    try:
+        return len([float(word) for word in line.split()]) == count
+    except ValueError:
+        return False
+
+
 def read_bytes(path, error) -> bytes:
     """The file's bytes; a missing or unreadable file is refused as `error`, like bad content."""
     try:

@@ -14,7 +14,7 @@ import numpy as np
 from ..errors import InputError
 from ..files import atomic_path
 from ..mesh import LabeledMesh
-from ..reading import finite, read_bytes
+from ..reading import finite, number_rows, read_bytes
 
 _VERTEX = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("class_id", "<i4")])
 _FACE = np.dtype([("count", "u1"), ("corners", "<i4", (3,)), ("semantic_class", "<i4")])
@@ -276,19 +276,4 @@ def _ascii_rows(path: Path, data: bytes, body_start: int, skip: int, count: int,
     if len(lines) < count:
         raise error(f"{path}:{first + len(lines)}: {len(lines)} vertex lines where the header promises {count}; "
                     "the file is truncated")
-    try:
-        rows = np.loadtxt(lines, ndmin=2, comments=None) if count else np.zeros((0, len(names)))
-    except ValueError:
-        rows = np.zeros((count, 0))
-    if rows.shape != (count, len(names)):
-        k = next((k for k, line in enumerate(lines) if not _numbers_line(line, len(names))), 0)
-        raise error(f"{path}:{first + k}: expected {len(names)} numbers ({' '.join(names)}), found "
-                    f"'{lines[k].strip()[:60]}'")
-    return rows
-
-
-def _numbers_line(line: str, count: int) -> bool:
-    try:
-        return len([float(field) for field in line.split()]) == count
-    except ValueError:
-        return False
+    return number_rows(path, lines, first, len(names), " ".join(names), error)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...reading import read_bytes
+from ...reading import number_rows, read_bytes
 from . import lzf
 from .scan import PointCloudError, Scan, eight_bit, finite_scan
 
@@ -94,25 +94,11 @@ def _ascii(path: Path, data: bytes, start: int, fields: list, count: int) -> dic
     if len(lines) < count:
         raise PointCloudError(f"{path}: {len(lines)} point lines where the header promises {count}; the file is "
                               "truncated")
-    try:
-        rows = np.loadtxt(lines, ndmin=2, comments=None) if count else np.zeros((0, width))
-    except ValueError:
-        rows = np.zeros((count, 0))
-    if rows.shape != (count, width):
-        k = next((k for k, line in enumerate(lines) if not _numbers(line, width)), 0)
-        raise PointCloudError(f"{path}:{first + k}: expected {width} numbers (the fields' counts), found "
-                              f"'{lines[k].strip()[:60]}'")
+    rows = number_rows(path, lines, first, width, "the fields' counts", PointCloudError)
     columns, at = {}, 0
     for name, _, size in fields:
         columns[name], at = rows[:, at:at + size], at + size
     return columns
-
-
-def _numbers(line: str, count: int) -> bool:
-    try:
-        return len([float(word) for word in line.split()]) == count
-    except ValueError:
-        return False
 
 
 def _compressed(path: Path, data: bytes, start: int, fields: list, count: int) -> dict[str, np.ndarray]:
