@@ -56,7 +56,7 @@ def run(argv: list[str]) -> int:
 def export(args) -> int:
     done = bpy.ops.pstruct.export_dataset(directory=str(args.out), voxel_sizes=args.voxel_sizes,
                                           pixel_stride=args.pixel_stride, scanner_model=args.scanner_model,
-                                          overwrite=args.force)
+                                          sensors=set(args.sensor), overwrite=args.force)
     if done != {'FINISHED'}:
         raise RuntimeError("Export Dataset stopped")
     records = json.loads((args.out / "dataset.json").read_text())["records"]
@@ -180,6 +180,10 @@ def build_parser() -> argparse.ArgumentParser:
     dataset.add_argument("--pixel-stride", type=int, default=options["pixel_stride"].default,
                          help="trace every n-th pixel each way (default %(default)s)")
     dataset.add_argument("--scanner-model", action="store_true", help="depth noise, dropout and pose drift")
+    dataset.add_argument("--sensor", nargs="+", metavar="PROFILE", choices=[item.identifier for item in
+                                                                           options["sensors"].enum_items],
+                         default=sorted(options["sensors"].default_flag),
+                         help="sensor profiles each record draws one of: %(choices)s (default %(default)s)")
     dataset.add_argument("--force", action="store_true", help="replace a finished dataset in --out")
     dataset.set_defaults(run=export)
     rooms = sub.add_parser("reconstruct", help="Reconstruct Room: scan, complete and extract a room's structures")

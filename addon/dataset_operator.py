@@ -9,9 +9,10 @@ status bar, Esc cancels (finished records stay, and the next export resumes).
 from pathlib import Path
 
 import bpy
-from bpy.props import BoolProperty, FloatVectorProperty, IntProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, FloatVectorProperty, IntProperty, StringProperty
 
 from ..dataset_tools.formats.bundles import write_bundle
+from ..dataset_tools.scanning.sensors import SENSORS
 from .dataset_gather import gather
 from .toolkit_process import ToolkitProcess
 
@@ -30,6 +31,11 @@ class PSTRUCT_OT_export_dataset(ToolkitProcess, bpy.types.Operator):
                               description="Trace every n-th pixel each way")
     scanner_model: BoolProperty(name="Scanner Model",
                                 description="Depth noise, dropout at grazing angles and on glass, pose drift")
+    sensors: EnumProperty(name="Sensors", options={'ENUM_FLAG'}, default={"camera"},
+                          items=[(kind, "RGB-D" if kind == "rgbd" else kind.title(), what.capitalize())
+                                 for kind, what in SENSORS.items()],
+                          description="Sensor profiles each record draws one of, with its point spacing and height "
+                                      "crop")
     overwrite: BoolProperty(name="Replace Existing Dataset", description="Replace a finished dataset in the folder")
 
     progress_title = "Exporting dataset"
@@ -60,6 +66,10 @@ class PSTRUCT_OT_export_dataset(ToolkitProcess, bpy.types.Operator):
                    "--voxel-sizes", *[f"{v:.6g}" for v in self.voxel_sizes], "--pixel-stride", str(self.pixel_stride)]
         if self.scanner_model:
             command.append("--scanner-model")
+        if not self.sensors:
+            self.report({'ERROR'}, "Choose at least one sensor")
+            return None
+        command += ["--sensor", *[kind for kind in SENSORS if kind in self.sensors]]
         if self.overwrite:
             command.append("--force")
         return command

@@ -83,11 +83,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--labeled", type=Path, nargs="*", default=[], help="labeled point clouds (PLY)")
     parser.add_argument("--scannet", type=Path, nargs="*", default=[], help="ScanNet SCENE_vh_clean_2.ply files")
-    parser.add_argument("--backend", choices=backends.BACKENDS, default="onnx")
+    parser.add_argument("--backend", choices=backends.BACKENDS,
+                        help="default: onnx for the shipped networks and .onnx files, torch for .pt")
+    parser.add_argument("--completion", type=Path, metavar="CHECKPOINT", help="default: the shipped network")
+    parser.add_argument("--voxelcnn", type=Path, metavar="CHECKPOINT", help="default: the shipped network")
     parser.add_argument("--pictures", type=Path, help="write each room's labels as a PNG here (truth, each labeler)")
     args = parser.parse_args()
-    labelers = {"completion": backends.load(None, "completion", args.backend),
-                "voxelcnn": backends.load(None, "voxelcnn", args.backend), "rule": None}
+    chosen = {"completion": args.completion, "voxelcnn": args.voxelcnn}
+    labelers = {kind: backends.load(path, kind, args.backend or (None if path else "onnx"))
+                for kind, path in chosen.items()} | {"rule": None}
     columns = ["overall", "floor recall", "ceiling recall", "wall recall", "permanent"]
     print("| room | labeler | " + " | ".join(columns) + " |")
     print("|---|---|" + "---:|" * len(columns))

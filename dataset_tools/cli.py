@@ -14,6 +14,7 @@ from .houses.files import house_problem, remove_house
 from .houses.generator import house_seed
 from .options import HalvingSizes, fraction, non_negative_int, positive_float, positive_int
 from .scanning.camera import Intrinsics
+from .scanning.sensors import SENSORS
 
 
 def _generate_one(job):
@@ -67,7 +68,8 @@ def _export_settings(args):
 
     return ExportSettings(voxel_sizes=tuple(args.voxel_sizes), d_max=args.d_max, max_range=args.max_range,
                           scanner=ScannerModel.realistic() if args.scanner_model else ScannerModel(),
-                          memory_budget=args.memory_budget * 2**20, pixel_stride=args.pixel_stride)
+                          memory_budget=args.memory_budget * 2**20, pixel_stride=args.pixel_stride,
+                          sensors=tuple(args.sensor))
 
 
 def _run_export(source, out, args) -> int:
@@ -158,6 +160,10 @@ def _add_export_options(parser) -> None:
                         help="trace every n-th pixel each way (default 2; 1 = all)")
     parser.add_argument("--scanner-model", action="store_true",
                         help="add depth noise, dropout at grazing angles and on glass, and pose drift")
+    parser.add_argument("--sensor", nargs="+", choices=list(SENSORS), default=["camera"], metavar="PROFILE",
+                        help="sensor profiles each record draws one of, with its point spacing (0.5-5 cm) and height "
+                             "crop: " + "; ".join(f"{kind}: {what}" for kind, what in SENSORS.items())
+                             + " (default camera)")
     parser.add_argument("--memory-budget", type=positive_float, default=2048,
                         help="MB of grids allowed per record (default 2048)")
     parser.add_argument("--jobs", type=positive_int, default=1,

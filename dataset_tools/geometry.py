@@ -87,3 +87,18 @@ def estimate_normals(points: np.ndarray, voxel_size: float, reach: int) -> np.nd
         for b in range(a, 3):
             covariance[:, a, b] = covariance[:, b, a] = moments[a, b] / count - mean[:, a] * mean[:, b]
     return np.linalg.eigh(covariance)[1][:, :, 0].astype(np.float64)
+
+
+def one_point_per_cube(points: np.ndarray, values: np.ndarray, spacing: float):
+    """(points, values) of the first point in each cube of side `spacing` (cubes of a lattice
+    fixed in the world, so thinning twice keeps what thinning once kept), in the points' order:
+    thinning that keeps real positions."""
+    if len(points) == 0:
+        return points, values
+    keys = np.floor(points * np.float32(1 / spacing)).astype(np.int64)
+    keys -= keys.min(axis=0)
+    span = keys.max(axis=0) + 1
+    linear = (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
+    _, first = np.unique(linear, return_index=True)
+    first.sort()
+    return points[first], values[first]

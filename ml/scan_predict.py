@@ -17,6 +17,7 @@ from tqdm import tqdm
 from dataset_tools.files import check_output, refuse_overwrite
 from dataset_tools.formats.ply import write_point_cloud
 from dataset_tools.scanning.front_end import ScanLayout, ScanRoom, understand_scan
+from dataset_tools.scanning.storeys import OPEN_TOP_HEIGHT
 
 from .completion.inference import DEFAULT_BUDGET, TURNS
 from .networks import NETWORKS
@@ -24,7 +25,6 @@ from .predict import SUFFIXES, write_prediction
 from .room_labels import RoomLabels
 
 REACH = 2  # finest voxels: a scanned point the network left empty takes the class of a labeled voxel this near
-OPEN_TOP_HEIGHT = 2.6  # m above the floor: a room's top where the scan saw no ceiling (generated rooms: 2.2 to 3.5)
 
 
 @dataclass

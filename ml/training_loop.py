@@ -56,10 +56,11 @@ def run_training(run: Run, model, make_optimizer, step, validate, progress: bool
     log_path = out / "log.csv"
     if done:
         _forget_steps_after(log_path, done)
-    new_log = not log_path.exists()
-    with open(log_path, "a", newline="") as handle:
+    # a run from step 0 starts its log afresh: one killed before its first checkpoint may have left
+    # a log.csv whose header never reached the disk
+    with open(log_path, "a" if done else "w", newline="") as handle:
         log = csv.writer(handle)
-        if new_log:
+        if not done:
             log.writerow(["step", *run.columns, "val_loss", "seconds"])
         bar = tqdm(total=run.steps, initial=done, desc=run.description, unit="step", disable=not progress)
         started = time.perf_counter()

@@ -17,6 +17,7 @@ from dataset_tools.houses.generator import generate_house
 from ml import backends, checkpoints
 from ml.metrics import confusion, segmentation
 from ml.networks import NETWORKS, kind_of
+from ml.training_loop import Run, run_training
 from ml.voxelcnn.inputs import CUBE, cubes_at, input_channels
 from ml.voxelcnn.network import VoxelCNN, VoxelCNNConfig
 from ml.voxelcnn.train import VoxelCNNTrainConfig, train_voxelcnn
@@ -133,3 +134,17 @@ def test_the_shipped_checkpoint_loads_and_labels_a_grid():
     density[:, 0, :] = 1.0  # and a wall standing on it
     classes = classify(backends.load(NETWORKS["voxelcnn"].shipped), density)
     assert (classes[density > 0] > 0).all() and (classes[density == 0] == 0).all()
+
+
+def test_a_run_killed_before_its_first_checkpoint_leaves_no_headless_log(tmp_path):
+    """Killed before its first validation, a run leaves log.csv empty (its header was still in
+    the buffer) and no last.pt; the next run from step 0 writes the log afresh, header first."""
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "log.csv").write_text("")
+    run = Run(out, steps=4, val_every=2, seed=0, description="training")
+    run_training(run, VoxelCNN(VoxelCNNConfig(channels=(4, 4, 4, 4))), lambda m: torch.optim.Adam(m.parameters()),
+                 lambda model, optimizer, index, rng: (1.0 / (index + 1),), lambda model: 0.5, progress=False)
+    rows = (out / "log.csv").read_text().splitlines()
+    assert rows[0] == "step,train_loss,val_loss,seconds" and [r.split(",")[0] for r in rows[1:]] == ["1", "2", "3", "4"]
+    assert (out / "curves.png").stat().st_size > 0

@@ -21,6 +21,8 @@ from ..classes import CLASSES
 from ..errors import InputError
 from ..geometry import triangle_normals_and_areas
 
+ROOM_MARGIN = 1.5  # finest voxels around a room's box in its grids (room_specs)
+
 
 @dataclass(frozen=True)
 class GridSpec:
@@ -76,7 +78,7 @@ def room_specs(low, high, voxel_sizes, memory_budget_bytes: float) -> list[GridS
     voxel puts them at voxel centres, never on a boundary where float rounding would scatter
     the scan's points of one flat floor across two layers of voxels (and away from the target's
     layer)."""
-    margin = 1.5 * float(voxel_sizes[-1])
+    margin = ROOM_MARGIN * float(voxel_sizes[-1])
     return level_specs(np.asarray(low, float) - margin, np.asarray(high, float) + margin, voxel_sizes,
                        memory_budget_bytes)
 

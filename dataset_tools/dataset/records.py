@@ -1,8 +1,9 @@
 """The training dataset: one record per room and trajectory, built as the paper's section 3.4.
 
 For every pose a depth image is ray-cast against the whole house (a scanner sees through
-doorways); the points that fall inside the room's grid are the partial scan, encoded at every
-level as FTDF + surface channel (and projective TSDF for the baseline). The room's complete
+doorways), or the record's sensor profile scans it (`record_scan`); the points that fall inside
+the room's grid are the partial scan, encoded at every level as FTDF + surface channel (and
+projective TSDF for the baseline). The room's complete
 labeled mesh, sampled densely, gives the targets: priority-vote classes and TDF.
 
 Sources are scenes (`SceneSource`): a folder of generated houses, or a scene bundle the
@@ -30,7 +31,10 @@ from ..mesh import LabeledMesh
 from ..reading import check, finite, npz_arrays, numbers, read_json
 from ..scanning.scanner import Scanner, ScannerModel
 from ..scanning.scenes import ExportError, RoomSource, SceneSource
+from ..scanning.sensors import check_sensors, draw
+from ..scanning.storeys import OPEN_TOP_HEIGHT
 from .grids import (
+    ROOM_MARGIN,
     GridSpec,
     priority_vote,
     projective_tsdf,
@@ -40,6 +44,7 @@ from .grids import (
     surface_channel,
     target_tdf,
 )
+from .record_scan import scan_record
 
 DATASET_FORMAT = "permanent-structures/dataset"
 RECORD_FORMAT = "permanent-structures/record"
@@ -60,10 +65,14 @@ class ExportSettings:
     pixel_stride: int = 2  # trace every 2nd pixel each way: 1.3 cm apart at 4 m, far finer than 5 cm voxels
     point_spacing: float = 0.01  # m: the scan PLY keeps a quarter of the traced points, one per such cube
     threads: int = 2
+    sensors: tuple = ("camera",)  # the sensor profiles records draw from (scanning.sensors)
+
+    def __post_init__(self):
+        object.__setattr__(self, "sensors", check_sensors(self.sensors))
 
     def to_dict(self) -> dict:
         data = asdict(self)
-        data["voxel_sizes"] = list(self.voxel_sizes)
+        data["voxel_sizes"], data["sensors"] = list(self.voxel_sizes), list(self.sensors)
         return data
 
     def record_settings(self) -> dict:
@@ -101,37 +110,15 @@ def build_record(scanner: Scanner, scene: SceneSource, room: RoomSource, index: 
     specs = room_specs(low, high, settings.voxel_sizes, settings.memory_budget)
     finest = specs[-1]
     trajectory = room.trajectories[index]
-    occupied = np.zeros(finest.shape, dtype=bool)
-    camera = trajectory.intrinsics.subsampled(settings.pixel_stride)
-    width = camera.width
-    tsdf_frames = set(np.linspace(0, len(trajectory) - 1,
-                                  min(settings.tsdf_frames, len(trajectory))).round().astype(int).tolist())
-    origin, inverse_size, shape = (np.asarray(finest.origin, np.float32), np.float32(1 / finest.voxel_size),
-                                   np.array(finest.shape))
-
-    def per_frame(frame, pose, depth, points, pixels):
-        """Mark the room's occupied voxels; keep every 2nd traced pixel's point each way, with
-        the class of the face it hit, for the scan PLY."""
-        ijk = np.floor((points - origin) * inverse_size).astype(np.int32)
-        inside = (ijk >= 0).all(axis=1) & (ijk < shape).all(axis=1)
-        occupied[ijk[inside, 0], ijk[inside, 1], ijk[inside, 2]] = True  # concurrent writes all write True
-        sample = inside & ((pixels // width) % 2 == 0) & ((pixels % width) % 2 == 0)
-        classes = scanner.hit_classes(pose, camera, pixels[sample])
-        return len(points), points[sample], classes, (pose, depth) if frame in tsdf_frames else None
-
-    results = scanner.scan(trajectory, per_frame, settings.scanner, seed=seed, threads=settings.threads,
-                           pixel_stride=settings.pixel_stride)
-    if not any(hits for hits, _, _, _ in results):
+    sensor = draw(settings.sensors, np.random.default_rng([seed, 1]))
+    scan = scan_record(scanner, trajectory, sensor, specs, settings, seed, (low, high))
+    if not scan.hits:
         raise ExportError(f"trajectory {index} of room {room.room_id} hits nothing within {settings.max_range:g} m; "
                           "are the poses inside the house?")
-    if not occupied.any():
+    if not scan.occupied.any():
         raise ExportError(f"trajectory {index} of room {room.room_id} sees nothing of the room (all its poses miss "
                           "the room's grid); is it assigned to the right room?")
-    fused = [frame for _, _, _, frame in results if frame is not None]
-    scan_points, scan_classes = one_point_per_cube(np.concatenate([r[1] for r in results]),
-                                                   np.concatenate([r[2] for r in results]),
-                                                   settings.point_spacing, np.asarray(specs[0].origin))
-    del results
+    occupied, fused, camera = scan.occupied, scan.fused, trajectory.intrinsics.subsampled(settings.pixel_stride)
     target_points, target_labels = sample_surface(triangles, labels, finest.voxel_size * settings.sample_spacing, seed)
     arrays = {}
     fields = scan_fields(occupied, len(specs), settings.d_max)
@@ -150,23 +137,13 @@ def build_record(scanner: Scanner, scene: SceneSource, room: RoomSource, index: 
         "export": settings.record_settings(), "toolkit_version": __version__,
         "levels": [spec.to_dict() for spec in specs], "d_max": settings.d_max, "poses": len(trajectory),
         "intrinsics": trajectory.intrinsics.to_dict(), "scanner": asdict(settings.scanner),
-        "scan_points": int(len(scan_points)),
+        "sensor": sensor.to_dict(), "scan_points": int(len(scan.points)),
         "occupied_input_voxels": [int((arrays[f"ftdf_{level}"] == settings.d_max).sum())
                                   for level in range(len(specs))],
         "occupied_target_voxels": [int((arrays[f"target_class_{level}"] > 0).sum()) for level in range(len(specs))],
         "warnings": [w for w in [warning] if w],
     }
-    return arrays, metadata, (scan_points, scan_classes)
-
-
-def one_point_per_cube(points, classes, spacing, low):
-    """One point (the first) per cube of side `spacing`, in a stable order."""
-    keys = ((points - np.asarray(low, np.float32)) * np.float32(1 / spacing)).astype(np.int64)
-    span = keys.max(axis=0) + 1
-    linear = (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
-    _, first = np.unique(linear, return_index=True)
-    first.sort()
-    return points[first], classes[first]
+    return arrays, metadata, (scan.points, scan.classes)
 
 
 def write_record(folder: Path, arrays, metadata, scan, room: LabeledMesh) -> Path:
@@ -233,6 +210,18 @@ def finished_record_problem(folder: Path, settings: ExportSettings) -> str | Non
     if not expected <= members:
         return f"its grids.npz lacks {', '.join(sorted(expected - members)[:3])}"
     return None
+
+
+def scan_top(metadata: dict) -> int | None:
+    """The finest layer a record's network inputs take as its room's top: None (the scan's own
+    top) where the scan saw the ceiling; where the sensor's height crop stopped it below, the
+    layer OPEN_TOP_HEIGHT above the floor (the grid's top at most), as the real-scan front end
+    guesses the top of a room whose ceiling it never saw."""
+    if (metadata.get("sensor") or {}).get("top") is None:
+        return None
+    level = metadata["levels"][-1]
+    spec = GridSpec(tuple(level["origin"]), level["voxel_size"], tuple(level["shape"]))
+    return spec.layer(spec.origin[2] + ROOM_MARGIN * spec.voxel_size + OPEN_TOP_HEIGHT)
 
 
 def split_houses(house_ids, seed: int = 0, keep: dict | None = None) -> dict:

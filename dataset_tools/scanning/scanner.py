@@ -17,6 +17,8 @@ from ..errors import InputError
 from ..geometry import triangle_normals_and_areas
 from .camera import Intrinsics, Trajectory
 
+CAST_CHUNK = 1 << 18  # rays per Embree call in `Scanner.cast`
+
 
 @dataclass(frozen=True)
 class ScannerModel:
@@ -107,6 +109,30 @@ class Scanner:
         classes[hit] = self.labels[seen]
         shape = (intrinsics.height, intrinsics.width)
         return depth.reshape(shape), classes.reshape(shape)
+
+    def cast(self, origins: np.ndarray, directions: np.ndarray, threads: int = 2) -> tuple[np.ndarray, np.ndarray]:
+        """(distance (n,) float32, class (n,) uint8) of rays from `origins` along unit
+        `directions` (both (n, 3)); distance 0 and class 0 where nothing is hit within range.
+        The rays go in chunks over `threads` threads (Embree releases the GIL)."""
+        origins = np.ascontiguousarray(origins, dtype=np.float32)
+        directions = np.ascontiguousarray(directions, dtype=np.float32)
+        distance, classes = np.zeros(len(origins), np.float32), np.zeros(len(origins), np.uint8)
+
+        def chunk(start):
+            stop = min(start + CAST_CHUNK, len(origins))
+            o, d = origins[start:stop], directions[start:stop]
+            triangle = np.asarray(self._scene.run(o, d, dists=np.full(len(o), self.max_range, np.float32),
+                                                  query="INTERSECT"), dtype=np.int64)
+            hit = np.flatnonzero(triangle >= 0)
+            seen, normals = triangle[hit], self.normals[triangle[hit]]
+            facing = np.einsum("ij,ij->i", normals, d[hit])
+            along = (self.offsets[seen] - np.einsum("ij,ij->i", normals, o[hit])) / facing
+            distance[start + hit] = along
+            classes[start + hit] = self.labels[seen]
+
+        with ThreadPoolExecutor(threads) as pool:
+            list(pool.map(chunk, range(0, len(origins), CAST_CHUNK)))
+        return distance, classes
 
     def hit_triangles(self, camera_to_world: np.ndarray, intrinsics: Intrinsics, pixels: np.ndarray) -> np.ndarray:
         """Index of the triangle seen at each of `pixels` (flat indices), -1 where none."""

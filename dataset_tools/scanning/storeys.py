@@ -26,6 +26,7 @@ FLOOR_RATIO = 3.0  # a floor has this many more non-horizontal voxels just above
 CEILING_SNAP = LEVEL_BIN  # m: the highest ceiling level this close below a storey's top is its ceiling
 TOP_POINTS = 50  # points in a height bin: the highest such bin of a storey holds its ceiling
 MAX_RASTER_CELLS = 16_000_000  # top-down cells (200 x 200 m at 5 cm): a few arrays of them stay under 1 GB
+OPEN_TOP_HEIGHT = 2.6  # m above the floor: a room's top where the scan saw no ceiling (generated rooms: 2.2 to 3.5)
 MARGIN = 0.1  # m of noise kept below a floor and above a ceiling (half the slab where it is thinner)
 
 

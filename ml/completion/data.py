@@ -13,7 +13,7 @@ import torch
 from scipy import ndimage
 
 from dataset_tools.dataset.grids import ftdf, surface_channel, target_tdf
-from dataset_tools.dataset.records import read_dataset_json, read_record, split_records
+from dataset_tools.dataset.records import read_dataset_json, read_record, scan_top, split_records
 from dataset_tools.errors import InputError
 
 from .inputs import model_inputs, record_inputs
@@ -25,6 +25,7 @@ class Sample:
     tdf: list[torch.Tensor]  # per level (1, x, y, z) float32
     classes: list[torch.Tensor]  # per level (x, y, z) int64
     record: str
+    top: int | None = None  # the room's top layer where the scan stopped below it (records.scan_top)
 
 
 def load_sample(folder: Path, encoding: str = "ftdf") -> Sample:
@@ -33,7 +34,7 @@ def load_sample(folder: Path, encoding: str = "ftdf") -> Sample:
     levels = range(len(metadata["levels"]))
     tdfs = [torch.from_numpy(arrays[f"target_tdf_{level}"][None].astype(np.float32)) for level in levels]
     classes = [torch.from_numpy(arrays[f"target_class_{level}"].astype(np.int64)) for level in levels]
-    return Sample(inputs, tdfs, classes, metadata["id"])
+    return Sample(inputs, tdfs, classes, metadata["id"], scan_top(metadata))
 
 
 class RecordDataset(torch.utils.data.Dataset):
@@ -88,8 +89,8 @@ def augment(sample: Sample, quarter_turns: int, flip: bool, yaw_deg: float, d_ma
             classes[level] = torch.from_numpy(turned.astype(np.int64))
             tdfs[level] = torch.from_numpy(target_tdf(turned > 0, d_max)[None])
         # the frame, column and line channels of the turned scan
-        inputs = [torch.from_numpy(x) for x in model_inputs(channels, occupied, d_max)]
-    return Sample(inputs, tdfs, classes, sample.record)
+        inputs = [torch.from_numpy(x) for x in model_inputs(channels, occupied, d_max, sample.top)]
+    return Sample(inputs, tdfs, classes, sample.record, sample.top)
 
 
 @dataclass

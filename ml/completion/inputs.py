@@ -13,7 +13,7 @@ import numpy as np
 from scipy import ndimage
 
 from dataset_tools.dataset.grids import occupancy, room_specs, scan_fields, surface_channel
-from dataset_tools.dataset.records import ExportSettings
+from dataset_tools.dataset.records import ExportSettings, scan_top
 from dataset_tools.errors import InputError
 
 
@@ -117,7 +117,7 @@ def record_inputs(metadata: dict, arrays: dict, encoding: str = "ftdf") -> list[
         else:
             raise InputError(f"unknown input encoding {encoding!r} (ftdf or tsdf)")
     finest = len(metadata["levels"]) - 1
-    return model_inputs(channels, arrays[f"surface_{finest}"] >= 0.5, d_max)
+    return model_inputs(channels, arrays[f"surface_{finest}"] >= 0.5, d_max, top=scan_top(metadata))
 
 
 def encode_points(points: np.ndarray, box, settings: ExportSettings = ExportSettings()):

@@ -12,9 +12,10 @@ from pathlib import Path
 import numpy as np
 
 from dataset_tools.dataset.grids import majority_vote, room_specs
-from dataset_tools.dataset.records import ExportSettings, one_point_per_cube, record_specs
+from dataset_tools.dataset.records import ExportSettings, read_record_json, record_specs, scan_top
 from dataset_tools.errors import InputError
 from dataset_tools.formats.ply import read_point_cloud
+from dataset_tools.geometry import one_point_per_cube
 
 from ..room_labels import RoomLabels
 from .inputs import density_grid, input_channels
@@ -28,6 +29,7 @@ class ScanGrid:
     density: np.ndarray  # (x, y, z) float32, log(1 + points)
     labels: np.ndarray  # (x, y, z) uint8, majority class of the scan's points, 0 where none
     occupied: np.ndarray  # (n, 3) voxel indices with points
+    top: int | None = None  # the room's top layer where the scan stopped below it (records.scan_top)
 
 
 def scan_grid(folder: Path) -> ScanGrid:
@@ -37,13 +39,12 @@ def scan_grid(folder: Path) -> ScanGrid:
     points, classes = read_point_cloud(folder / "scan.ply")
     density = density_grid(points, spec.origin, spec.voxel_size, spec.shape)
     labels = majority_vote(points, classes, spec)
-    return ScanGrid(folder.name, density, labels, np.argwhere(density > 0))
+    return ScanGrid(folder.name, density, labels, np.argwhere(density > 0), scan_top(read_record_json(folder)))
 
 
 def thin_like_export(points: np.ndarray, spacing: float = 0.01) -> np.ndarray:
     """One point per 1 cm cube, as the export writes scan.ply: densities then mean the same."""
-    kept, _ = one_point_per_cube(np.asarray(points, np.float32), np.zeros(len(points), np.uint8), spacing,
-                                 points.min(axis=0))
+    kept, _ = one_point_per_cube(np.asarray(points, np.float32), np.zeros(len(points), np.uint8), spacing)
     return kept.astype(np.float64)
 
 

@@ -31,21 +31,23 @@ def read(folder: Path):
 
 
 def test_blender_and_command_line_write_identical_records(empty_file, tmp_path):
+    """With two sensor profiles, so that the records draw both, as the command line's do."""
     houses = tmp_path / "houses"
     write_house(generate_house(7, poses=8), houses / "house_0000", pictures=False)
     bpy.ops.pstruct.import_house(filepath=str(houses / "house_0000" / "house.json"))
     before = fingerprint()
     assert bpy.ops.pstruct.export_dataset(directory=str(tmp_path / "from_blender"), voxel_sizes=(0.4, 0.2, 0.1),
-                                          pixel_stride=4) == {'FINISHED'}
+                                          pixel_stride=4, sensors={"camera", "mobile"}) == {'FINISHED'}
     assert fingerprint() == before  # the scene is left as it was
     result = subprocess.run([str(TOOLKIT_PYTHON), "-m", "dataset_tools", "export", str(houses), "--out",
-                             str(tmp_path / "from_cli"), *OPTIONS],
+                             str(tmp_path / "from_cli"), *OPTIONS, "--sensor", "camera", "mobile"],
                             cwd=ROOT, capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     data_b, blender = read(tmp_path / "from_blender")
     data_c, cli = read(tmp_path / "from_cli")
     assert sorted(blender) == sorted(cli) and len(cli) == len(generate_house(7).rooms)
     assert data_b["splits"] == data_c["splits"]
+    assert {metadata["sensor"]["kind"] for metadata, _ in cli.values()} == {"camera", "mobile"}
     for record_id in cli:
         assert blender[record_id][0] == cli[record_id][0]
         for key, array in cli[record_id][1].items():
