@@ -21,7 +21,6 @@ points are thinned to the spacing last, one per cube of that side.
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ..errors import InputError
 from ..geometry import one_point_per_cube
@@ -196,6 +195,9 @@ def _rgbd(scanner, trajectory, sensor, low, high, rng, threads):
     vertices = _zero_crossings(field, low, voxel)
     if len(vertices) == 0 or len(labeled) == 0:
         return np.zeros((0, 3), np.float32), np.zeros(0, np.uint8)
+    from scipy.spatial import cKDTree  # here, not on import: the add-on imports SENSORS when it registers, and
+    # a wheel's module loaded then would outlive a disable (addon/wheel_modules.py)
+
     _, nearest = cKDTree(labeled).query(vertices, workers=threads)
     return vertices, labels[nearest]
 
