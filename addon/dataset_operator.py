@@ -49,6 +49,9 @@ class PSTRUCT_OT_export_dataset(ToolkitProcess, bpy.types.Operator):
         if not self.directory:
             self.report({'ERROR'}, "Choose a dataset folder")
             return None
+        if not self.sensors:
+            self.report({'ERROR'}, "Choose at least one sensor")
+            return None
         scenes, report = gather(context.scene, bpy.data.filepath or "unsaved .blend")
         if report["rooms_without_trajectory"]:
             self.report({'WARNING'}, f"{len(report['rooms_without_trajectory'])} rooms have no trajectory "
@@ -66,9 +69,6 @@ class PSTRUCT_OT_export_dataset(ToolkitProcess, bpy.types.Operator):
                    "--voxel-sizes", *[f"{v:.6g}" for v in self.voxel_sizes], "--pixel-stride", str(self.pixel_stride)]
         if self.scanner_model:
             command.append("--scanner-model")
-        if not self.sensors:
-            self.report({'ERROR'}, "Choose at least one sensor")
-            return None
         command += ["--sensor", *[kind for kind in SENSORS if kind in self.sensors]]
         if self.overwrite:
             command.append("--force")
