@@ -44,12 +44,18 @@ class PSTRUCT_OT_generate_house(bpy.types.Operator):
     coverage: FloatProperty(name="Coverage",
                             description="Fraction of the walk through the room (less: deliberately incomplete scans)",
                             default=1.0, min=0.01, max=1.0, subtype='FACTOR')
+    clutter: EnumProperty(name="Clutter", default='BOXES', items=[
+        ('BOXES', "Boxes", "Closets, wardrobes, beds, tables, sofas, shelves and small objects: the shipped models' "
+                           "training houses"),
+        ('VARIED', "Varied", "Also desks with monitors, office chairs, round tables, books, lamps, plants, curtains, "
+                             "radiators, whiteboards and pictures: clutter that is not a box"),
+    ])
 
     def execute(self, context):
         if context.mode != 'OBJECT':
             bpy.ops.object.mode_set(mode='OBJECT')
         palette.ensure_palette(context.scene)
-        house = generate_house(self.seed, self.trajectories, self.poses, self.coverage)
+        house = generate_house(self.seed, self.trajectories, self.poses, self.coverage, clutter=self.clutter.lower())
         _with_progress(context, len(house.rooms),
                        lambda update: house_objects.build_house(context, f"House {self.seed}", house.rooms, update))
         palette.refresh_statistics(context.scene)

@@ -13,7 +13,7 @@ import torch
 
 from ml import backends, checkpoints
 from ml.networks import NETWORKS
-from ml.voxelcnn.inputs import cubes_at, input_channels
+from ml.voxelcnn.inputs import cubes_at
 from ml.voxelcnn.scans import classify, scan_grid
 
 
@@ -28,10 +28,10 @@ def main() -> None:
     network = backends.load(args.checkpoint, "voxelcnn", "torch")
     grid = scan_grid(Path(args.record))
     start = time.perf_counter()
-    dense = classify(network, grid.density)
+    dense = classify(network, grid.density, grid.voxel_size, grid.top)
     dense_s = time.perf_counter() - start
     start = time.perf_counter()
-    inputs = input_channels(grid.density, model.config.height)
+    inputs = grid.channels(model.config)
     cubes = np.zeros(len(grid.occupied), np.uint8)
     with torch.no_grad():
         for first in range(0, len(grid.occupied), args.batch):

@@ -11,10 +11,14 @@ from tqdm import tqdm
 from .errors import InputError
 from .files import check_output, refuse_overwrite, write_json
 from .houses.files import house_problem, remove_house
+from .houses.furniture import CLUTTER
 from .houses.generator import house_seed
 from .options import HalvingSizes, fraction, non_negative_int, positive_float, positive_int
 from .scanning.camera import Intrinsics
 from .scanning.sensors import SENSORS
+
+CLUTTER_HELP = ("the furniture: boxes (default, the shipped models' houses) or varied (also desks, office chairs, "
+                "round tables, books, lamps, plants, curtains, radiators, whiteboards, pictures; docs/houses.md)")
 
 
 def _generate_one(job):
@@ -23,7 +27,7 @@ def _generate_one(job):
     from .houses.generator import generate_house
 
     house = generate_house(seed, options["trajectories"], options["poses"], options["coverage"],
-                           Intrinsics(**options["intrinsics"]))
+                           Intrinsics(**options["intrinsics"]), options["clutter"])
     write_house(house, Path(out) / f"house_{index:04d}", pictures=options["pictures"])
     return len(house.rooms)
 
@@ -44,7 +48,7 @@ def cmd_generate(args) -> int:
 def _generator_options(args) -> dict:
     """The options of `generate_house` a house folder records, beside its seed."""
     return {"trajectories": args.trajectories, "poses": args.poses, "coverage": args.coverage,
-            "intrinsics": Intrinsics().to_dict()}
+            "intrinsics": Intrinsics().to_dict(), "clutter": args.clutter}
 
 
 def _generate(out: Path, seed: int, indices, options: dict, pictures: bool, jobs: int) -> int:
@@ -209,6 +213,7 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("--poses", type=positive_int, default=300, help="poses per trajectory (default 300)")
     generate.add_argument("--coverage", type=fraction, default=1.0,
                           help="fraction of the loop walked, in (0, 1] (default 1)")
+    generate.add_argument("--clutter", choices=CLUTTER, default="boxes", help=CLUTTER_HELP)
     generate.add_argument("--jobs", type=positive_int, default=1, help="processes to use (default 1)")
     generate.add_argument("--no-pictures", action="store_true", help="skip the top-down PNG per storey")
     generate.add_argument("--force", action="store_true", help="replace a non-empty --out folder")
@@ -232,6 +237,7 @@ def build_parser() -> argparse.ArgumentParser:
     build.add_argument("--trajectories", type=positive_int, default=1)
     build.add_argument("--poses", type=positive_int, default=300)
     build.add_argument("--coverage", type=fraction, default=1.0)
+    build.add_argument("--clutter", choices=CLUTTER, default="boxes", help=CLUTTER_HELP)
     build.add_argument("--no-pictures", action="store_true")
     _add_export_options(build)
     build.set_defaults(run=cmd_build)

@@ -72,3 +72,42 @@ def box(size, label: int, center=(0.0, 0.0, 0.0), yaw: float = 0.0) -> LabeledMe
     c, s = np.cos(yaw), np.sin(yaw)
     rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     return LabeledMesh(corners @ rotation.T + np.asarray(center, float), faces, [label] * 12)
+
+
+def ellipsoid(radii, label: int, center=(0.0, 0.0, 0.0), rings: int = 6, segments: int = 12,
+              top: float = 1.0) -> LabeledMesh:
+    """A closed ellipsoid of half-axes `radii` ((rx, ry, rz)) with outward normals, as a UV sphere
+    of `rings` x `segments` quads; `top` < 1 cuts it flat at that share of its height from the
+    bottom (a cone's or a lampshade's stand-in is a cut one, a cylinder's `cylinder`)."""
+    heights = np.linspace(-1.0, 2.0 * top - 1.0, rings + 1)
+    angles = np.linspace(0.0, 2 * np.pi, segments, endpoint=False)
+    circle = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    return _revolved(np.sqrt(np.clip(1 - heights ** 2, 0, 1)), heights, circle, radii, label, center)
+
+
+def cylinder(radius: float, height: float, label: int, center=(0.0, 0.0, 0.0), segments: int = 12) -> LabeledMesh:
+    """A closed upright cylinder (flat caps, outward normals) centred on `center`."""
+    angles = np.linspace(0.0, 2 * np.pi, segments, endpoint=False)
+    circle = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    return _revolved(np.array([1.0, 1.0]), np.array([-1.0, 1.0]), circle, (radius, radius, height / 2), label, center)
+
+
+def _revolved(widths, heights, circle, radii, label, center) -> LabeledMesh:
+    """The closed surface of revolution of rings at `heights` (-1 to 1) of relative `widths`,
+    scaled by `radii` and capped where a ring is wider than a point."""
+    n = len(circle)
+    rings = [np.column_stack([circle * w, np.full(n, h)]) for w, h in zip(widths, heights)]
+    vertices = [np.concatenate(rings), [[0.0, 0.0, heights[0]], [0.0, 0.0, heights[-1]]]]
+    bottom, top = len(rings) * n, len(rings) * n + 1
+    faces = []
+    for r in range(len(rings) - 1):
+        for k in range(n):
+            a, b, c, d = r * n + k, r * n + (k + 1) % n, (r + 1) * n + (k + 1) % n, (r + 1) * n + k
+            faces += [[a, b, c], [a, c, d]]
+    last = (len(rings) - 1) * n
+    faces += [[bottom, (k + 1) % n, k] for k in range(n)] + [[top, last + k, last + (k + 1) % n] for k in range(n)]
+    vertices = np.concatenate(vertices) * np.asarray(radii, float) + np.asarray(center, float)
+    faces = np.array(faces)
+    keep = np.abs(np.cross(vertices[faces[:, 1]] - vertices[faces[:, 0]],
+                           vertices[faces[:, 2]] - vertices[faces[:, 0]])).sum(axis=1) > 1e-12  # no slivers at poles
+    return LabeledMesh(vertices, faces[keep], [label] * int(keep.sum()))

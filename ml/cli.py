@@ -22,7 +22,7 @@ from dataset_tools.formats.scans import SCAN_SUFFIXES
 from dataset_tools.options import non_negative_float, non_negative_int, positive_float, positive_int, share
 
 from . import backends
-from .completion.config import ModelConfig, TrainConfig
+from .completion.config import FRAMES, ModelConfig, TrainConfig
 from .completion.inference import DEFAULT_BUDGET, TURN_CHOICES, TURNS
 from .floorplan.config import ArrangementTrainConfig
 from .floorplan.graphs import WALL_SOURCES
@@ -53,6 +53,8 @@ def cmd_train(args) -> int:
     if args.init and args.model != "completion":
         raise InputError("--init fine-tunes the completion network; "
                          f"the {args.model} trainer starts from random weights")
+    if args.model == "arrangement" and args.frame != "box":
+        raise InputError("--frame is for the networks that read a scan's voxels; ArrangementNet reads floor plans")
     if args.model == "arrangement":
         from .floorplan.train import train_arrangement
 
@@ -64,7 +66,7 @@ def cmd_train(args) -> int:
 
         best = train_voxelcnn(args.data, args.out,
                               VoxelCNNTrainConfig(**given, augment=not args.no_augment, seed=args.seed),
-                              VoxelCNNConfig(height=not args.density_only))
+                              VoxelCNNConfig(height=not args.density_only, frame=args.frame))
     else:
         from .completion.train import train
 
@@ -72,7 +74,7 @@ def cmd_train(args) -> int:
                              yaw_fraction=args.yaw_fraction, preparation="crop" if args.crop else "pad",
                              encoding=args.encoding, seed=args.seed, class_weights=args.class_weights,
                              tdf_weight=args.tdf_weight)
-        model_config = ModelConfig(**{name: getattr(args, name) for name in (*WIDTHS, "dilated_blocks")})
+        model_config = ModelConfig(**{name: getattr(args, name) for name in (*WIDTHS, "dilated_blocks", "frame")})
         best = train(args.data, args.out, config, model_config, init=args.init)
     print(f"best checkpoint: {best}")
     return 0
@@ -275,6 +277,10 @@ def _add_train(sub) -> None:
                             help=f"scan encoder blocks with dilated convs, for context across the room "
                                  f"(default {widths.dilated_blocks}); with --init, the blocks the checkpoint lacks "
                                  "are added, starting as identity (docs/model.md)")
+    command.add_argument("--frame", choices=FRAMES, default=widths.frame,
+                         help="what the inputs know of the room beside the scan's voxels: the scan's bounding box "
+                              "(default), or only the floor (and, for the completion network, the scan's "
+                              "footprint); with --init it replaces the checkpoint's (docs/model.md)")
     command.add_argument_group("voxel CNN").add_argument(
         "--density-only", action="store_true",
         help="the paper's density input alone, without the relative-height channel")

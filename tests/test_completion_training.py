@@ -9,11 +9,13 @@ import pytest
 import torch
 
 from dataset_tools.dataset.export import export
-from dataset_tools.dataset.records import ExportSettings
+from dataset_tools.dataset.records import ExportSettings, read_record
+from dataset_tools.errors import InputError
 from dataset_tools.houses.files import write_house
 from dataset_tools.houses.generator import generate_house
-from ml import checkpoints
+from ml import backends, checkpoints
 from ml.completion.data import RecordDataset, augment, pad_batch
+from ml.completion.inference import label_record
 from ml.completion.inputs import column_channels, line_channels, model_inputs
 from ml.completion.losses import hierarchy_loss, level_loss
 from ml.completion.network import ModelConfig
@@ -182,6 +184,32 @@ def test_fine_tuning_can_grow_dilated_blocks_that_start_as_identity(dataset, tmp
     trained = checkpoints.load(train(dataset, tmp_path / "trained", TrainConfig(steps=3, batch_size=2, val_every=3),
                                      ModelConfig(dilated_blocks=2), progress=False, init=first))[0]
     assert all(level.scan[-1].body[-1].weight.abs().sum() > 0 for level in trained.levels)
+
+
+@pytest.mark.slow
+def test_fine_tuning_can_move_a_network_to_the_floor_frame(dataset, tmp_path):
+    """`frame` with `init` replaces the checkpoint's: with a learning rate of 0 the weights are the
+    given ones, but its inputs are the floor frame's, so its first validation loss is not the given
+    model's; labeling takes the frame from the network's config."""
+    first = train(dataset, tmp_path / "first", TrainConfig(steps=4, batch_size=2, val_every=4, augment=False), SMALL,
+                  progress=False)
+    given_state = checkpoints.load(first)[1]
+    moved = train(dataset, tmp_path / "floor", TrainConfig(steps=1, batch_size=2, val_every=1, learning_rate=0.0),
+                  ModelConfig(frame="floor"), progress=False, init=first)
+    assert checkpoints.load(moved)[1]["config"] == {**SMALL.to_dict(), "frame": "floor"}
+    val = float((tmp_path / "floor" / "log.csv").read_text().splitlines()[1].split(",")[4])
+    assert val != pytest.approx(given_state["best_val"], rel=1e-4)  # equal within 1e-5 in the same frame
+    network = backends.load(moved, "completion", backend="torch")
+    record = next((dataset / "records").iterdir())
+    assert label_record(network, record, turns=1).finest.shape == read_record(record, ["target_class_2"])[1][
+        "target_class_2"].shape
+    with pytest.raises(InputError, match="unknown input frame 'room'"):
+        label_record(replace(network, config={**network.config, "frame": "room"}), record, turns=1)
+    done = subprocess.run([sys.executable, "-m", "ml", "train", "--data", str(dataset), "--init", str(first),
+                           "--steps", "1", "--val-every", "1", "--frame", "floor", "--out", str(tmp_path / "cli")],
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert checkpoints.load(tmp_path / "cli" / "best.pt")[1]["config"]["frame"] == "floor"
 
 
 def test_teacher_forcing_and_crops_train_too(dataset, tmp_path):

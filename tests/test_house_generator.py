@@ -107,9 +107,12 @@ def run_cli(*args):
     return subprocess.run([sys.executable, "-m", "dataset_tools", *map(str, args)], capture_output=True, text=True)
 
 
+@pytest.mark.slow
 def test_generate_50_houses_shows_every_feature(tmp_path):
+    """With varied clutter, which adds its pieces to the box furniture, every feature appears."""
     out = tmp_path / "houses"
-    result = run_cli("generate", "--houses", 50, "--seed", 0, "--out", out, "--no-pictures", "--poses", 30, "--jobs", 2)
+    result = run_cli("generate", "--houses", 50, "--seed", 0, "--out", out, "--no-pictures", "--poses", 30, "--jobs", 2,
+                     "--clutter", "varied")
     assert result.returncode == 0, result.stderr
     stats_file = tmp_path / "stats.json"
     result = run_cli("stats", out, "--json", stats_file)

@@ -12,6 +12,7 @@ from dataset_tools.classes import FLOOR, NUM_CLASSES, WALL, WINDOW
 from dataset_tools.dataset.export import export
 from dataset_tools.dataset.grids import GridSpec, majority_vote
 from dataset_tools.dataset.records import ExportSettings
+from dataset_tools.errors import InputError
 from dataset_tools.houses.files import write_house
 from dataset_tools.houses.generator import generate_house
 from ml import backends, checkpoints
@@ -71,6 +72,20 @@ def test_relative_height_runs_from_the_lowest_to_the_highest_occupied_voxel():
     assert input_channels(density, height=False).shape == (1, 3, 3, 8)
 
 
+def test_height_above_the_floor_ignores_where_the_scan_stops():
+    """The "floor" frame: the height from the floor's layer (ROOM_MARGIN, 1 here) in units of
+    OPEN_TOP_HEIGHT, the same for a scan cut at 1.3 m as for the whole room."""
+    whole = np.zeros((3, 3, 60), np.float32)
+    whole[:, :, 1] = whole[:, :, 53] = 1.0  # floor and ceiling, 2.6 m apart at 5 cm
+    cut = whole.copy()
+    cut[:, :, 27:] = 0.0
+    heights = [input_channels(d, True, frame="floor", voxel_size=0.05)[1, 0, 0] for d in (whole, cut)]
+    assert np.array_equal(*heights) and heights[0][1] == 0.0 and np.isclose(heights[0][53], 1.0)
+    assert not np.allclose(input_channels(whole, True)[1], input_channels(cut, True)[1])  # the box frame's moves
+    with pytest.raises(InputError, match="unknown input frame"):
+        input_channels(whole, True, frame="room")
+
+
 def test_majority_labels_per_voxel():
     points = np.array([[0.01, 0.01, 0.01], [0.02, 0.02, 0.02], [0.03, 0.01, 0.04],  # voxel 0: wall, wall, window
                        [0.06, 0.01, 0.01], [0.07, 0.02, 0.01]])  # voxel (1, 0, 0): a tie, floor against wall
@@ -94,12 +109,14 @@ def test_segmentation_metrics_by_hand():
 @pytest.mark.slow
 def test_short_training_run_lowers_the_loss_and_predicts_on_a_ply(dataset, tmp_path):
     config = VoxelCNNTrainConfig(steps=40, batch_size=64, val_every=20, val_rooms=2)
-    best = train_voxelcnn(dataset, tmp_path / "run", config, VoxelCNNConfig(channels=(8, 16, 16, 16)), progress=False)
+    best = train_voxelcnn(dataset, tmp_path / "run", config, VoxelCNNConfig(channels=(8, 16, 16, 16), frame="floor"),
+                          progress=False)
     rows = [line.split(",") for line in (tmp_path / "run" / "log.csv").read_text().splitlines()[1:]]
     losses = [float(r[1]) for r in rows]
     assert np.mean(losses[-10:]) < np.mean(losses[:10])
     state = torch.load(best, map_location="cpu", weights_only=True)
     assert state["kind"] == "voxelcnn" and state["config"]["channels"] == [8, 16, 16, 16]
+    assert state["config"]["frame"] == "floor"  # predict and evaluate below read their inputs in it
     model, _ = checkpoints.load(best)
     assert kind_of(model) == "voxelcnn"
     scan = sorted((dataset / "records").iterdir())[0] / "scan.ply"
@@ -132,7 +149,7 @@ def test_the_shipped_checkpoint_loads_and_labels_a_grid():
     density = np.zeros((30, 30, 30), np.float32)
     density[:, :, 1] = 1.0  # a floor slab
     density[:, 0, :] = 1.0  # and a wall standing on it
-    classes = classify(backends.load(NETWORKS["voxelcnn"].shipped), density)
+    classes = classify(backends.load(NETWORKS["voxelcnn"].shipped), density, 0.05)
     assert (classes[density > 0] > 0).all() and (classes[density == 0] == 0).all()
 
 

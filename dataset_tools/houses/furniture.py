@@ -10,9 +10,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..classes import OBJECT
+from ..errors import InputError
 from ..mesh import LabeledMesh, box, concatenate
+from .clutter import KINDS, add_clutter, dress_windows
 from .plan import StoreyPlan, ceiling_height, floor_rise, room_contains
 from .rooms import WallSegment
+
+# the furniture a house gets: boxes only (the shipped models' training houses), or with `clutter`'s pieces too
+CLUTTER = ("boxes", "varied")
 
 
 @dataclass
@@ -83,6 +88,39 @@ class Placer:
                 return segment, u, fit
         return None
 
+    def claim(self, x0, x1, y0, y1, height) -> bool:
+        """Take the floor rectangle [x0, x1] x [y0, y1] for a piece `height` tall if it is free."""
+        rect = Footprint(x0, x1, y0, y1)
+        if self._fits(rect, height) is None:
+            return False
+        self.taken.append(rect)
+        return True
+
+    def claim_at_wall(self, segment, u0, u1, n0, n1, height) -> bool:
+        """`claim` in wall coordinates: u along `segment`, n into the room."""
+        rect = self._rect(segment, u0, u1, n0, n1)
+        return self.claim(rect.x0, rect.x1, rect.y0, rect.y1, height)
+
+    def on_wall(self, width, top, tries=25):
+        """A stretch of wall `width` long, clear of doors and windows, on flat floor and reaching at
+        least `top` above it, for something hung on the wall that takes no floor: (segment, u,
+        floor rise), or None."""
+        for _ in range(tries):
+            segment = self.segments[self.rng.integers(0, len(self.segments))]
+            if segment.length < width + 0.2:
+                continue
+            u = self.rng.uniform(0.1, segment.length - width - 0.1)
+            if any(opening.u0 < u + width + 0.1 and u - 0.1 < opening.u1 for opening, _ in segment.openings):
+                continue
+            points = self._rect(segment, u, u + width, 0.0, 0.05).samples()
+            if not room_contains(self.storey, self.index, points).all():
+                continue
+            rises = floor_rise(self.room, points[:, 0], points[:, 1])
+            ceilings = ceiling_height(self.storey, self.room, points[:, 0], points[:, 1])
+            if np.ptp(rises) < 1e-9 and ceilings.min() - rises[0] >= top + 0.05:
+                return segment, u, float(rises[0])
+        return None
+
     def free_standing(self, size_x, size_y, height, margin=0.5, tries=25):
         """A spot away from the walls: (centre (x, y), rise), or None."""
         cells = np.array(self.room.cells)
@@ -109,16 +147,24 @@ def _wall_box(segment: WallSegment, u0, u1, n0, n1, z0, z1) -> LabeledMesh:
     return box((u1 - u0, n1 - n0, z1 - z0), OBJECT, center, yaw)
 
 
-def furnish(storey: StoreyPlan, index: int, segments: list[WallSegment], rng) -> tuple[dict, dict, list[Footprint]]:
-    """Named furniture meshes for one room, counts per kind, and the floor they occupy."""
+def furnish(storey: StoreyPlan, index: int, segments: list[WallSegment], rng,
+            clutter: str = "boxes") -> tuple[dict, dict, list[Footprint]]:
+    """Named furniture meshes for one room, counts per kind, and the floor they occupy. `clutter`
+    "varied" adds `clutter.dress_windows` before the box furniture and `clutter.add_clutter` after it."""
+    if clutter not in CLUTTER:
+        raise InputError(f"unknown clutter {clutter!r} ({' or '.join(CLUTTER)})")
     placer = Placer(storey, index, segments, rng)
     parts, counts = {}, dict.fromkeys(("closet_flush", "wardrobe_to_ceiling", "bed", "table", "sofa", "shelf",
-                                       "small_objects"), 0)
+                                       "small_objects", *KINDS), 0)
     small_spots = []  # (x, y, z) tops where small objects can stand
+    shelf_boards = []  # (segment, u0, u1, depth, z, free height above) for books
 
     def add(kind, mesh):
         counts[kind] += 1
         parts[f"{kind.replace('_', ' ').capitalize()} {counts[kind]}"] = mesh
+
+    if clutter == "varied":
+        dress_windows(placer, segments, rng, add)
 
     if rng.random() < 0.6:  # closet flush against a wall
         width, depth, height = rng.uniform(0.8, 2.0), rng.uniform(0.5, 0.65), rng.uniform(1.8, 2.1)
@@ -170,7 +216,10 @@ def furnish(storey: StoreyPlan, index: int, segments: list[WallSegment], rng) ->
                      for du in (0.0, width - 0.02)]
             add("shelf", concatenate(boards + sides))
             f = segment.frame
-            for z in np.linspace(0.1, height - 0.02, max(2, int(height / 0.4)))[:-1]:
+            levels = np.linspace(0.1, height - 0.02, max(2, int(height / 0.4)))
+            shelf_boards += [(segment, u + 0.02, u + width - 0.02, depth, rise + z + 0.02, gap - 0.02)
+                             for z, gap in zip(levels[:-1], np.diff(levels))]
+            for z in levels[:-1]:
                 point = f.origin + f.along * (u + width / 2) + f.normal * depth / 2
                 small_spots.append((point[0], point[1], rise + z + 0.02, min(width, 0.6) / 2, depth / 2))
     if rng.random() < 0.7:  # table with chairs
@@ -205,4 +254,6 @@ def furnish(storey: StoreyPlan, index: int, segments: list[WallSegment], rng) ->
         if spot:
             (x, y), rise = spot
             add("small_objects", box(size, OBJECT, (x, y, storey.floor_z + rise + size[2] / 2)))
+    if clutter == "varied":
+        add_clutter(placer, segments, storey.floor_z, shelf_boards, rng, add)
     return parts, counts, placer.taken

@@ -57,8 +57,8 @@ def house_seed(seed: int, index: int) -> int:
 
 
 def generate_house(seed: int, trajectories_per_room: int = 1, poses: int = 300, coverage: float = 1.0,
-                   intrinsics: Intrinsics = Intrinsics()) -> House:
-    """One house from `seed` (an int >= 0)."""
+                   intrinsics: Intrinsics = Intrinsics(), clutter: str = "boxes") -> House:
+    """One house from `seed` (an int >= 0), furnished with `clutter` (furniture.CLUTTER)."""
     rng = np.random.default_rng(seed)
     nx, ny = int(rng.integers(2, 4)), int(rng.integers(1, 3))
     xs = np.r_[0.0, np.cumsum(rng.uniform(2.3, 5.0, nx))]
@@ -75,17 +75,19 @@ def generate_house(seed: int, trajectories_per_room: int = 1, poses: int = 300, 
             if rng.random() < 0.2:
                 plan_step(storey, k, rng)
         for k in range(len(storey.rooms)):
-            rooms.append(_build_room(storey, k, rng, trajectories_per_room, poses, coverage, intrinsics, rotation))
+            rooms.append(_build_room(storey, k, rng, trajectories_per_room, poses, coverage, intrinsics, rotation,
+                                     clutter))
         floor_z += max(storey.ceiling_height.values()) + SLAB
     options = {"trajectories": trajectories_per_room, "poses": poses, "coverage": coverage,
-               "intrinsics": intrinsics.to_dict()}
+               "intrinsics": intrinsics.to_dict(), "clutter": clutter}
     return House(seed, rotation, thickness, rooms, options=options)
 
 
-def _build_room(storey: StoreyPlan, k: int, rng, trajectories_per_room, poses, coverage, intrinsics, rotation) -> Room:
+def _build_room(storey: StoreyPlan, k: int, rng, trajectories_per_room, poses, coverage, intrinsics, rotation,
+                clutter: str = "boxes") -> Room:
     plan = storey.rooms[k]
     parts, segments = room_surfaces(storey, k)
-    furniture, counts, taken = furnish(storey, k, segments, rng)
+    furniture, counts, taken = furnish(storey, k, segments, rng, clutter)
     parts.update(furniture)
     trajectories = [walk_trajectory(storey, k, taken, rng, poses, coverage, intrinsics)
                     for _ in range(trajectories_per_room)]

@@ -4,6 +4,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .clutter import KINDS
 from .files import HouseFileError, read_house_json
 
 # (label, test on a room's features) for room-level features
@@ -25,6 +26,7 @@ ROOM_FEATURES = [
     ("sofa", lambda f: f["sofa"] > 0),
     ("shelf", lambda f: f["shelf"] > 0),
     ("small objects", lambda f: f["small_objects"] > 0),
+    *[(kind.replace("_", " "), lambda f, kind=kind: f.get(kind, 0) > 0) for kind in KINDS],  # --clutter varied
     ("rotated off the axes", lambda f: abs(f["rotated_deg"]) > 0),
 ]
 

@@ -6,6 +6,8 @@ from dataclasses import asdict, dataclass, field
 
 # FTDF and surface channel (paper Eq. 1 and 3), then room-frame, column and line channels (ml.completion.data)
 INPUT_CHANNELS = 10
+# what the frame, column and line channels know: the scan's bounding box, or the floor and the scan's footprint
+FRAMES = ("box", "floor")
 
 
 @dataclass(frozen=True)
@@ -19,6 +21,7 @@ class ModelConfig:
     prediction_channels: int = 8  # features of one group's prediction
     blocks_per_group: int = 1
     d_max: float = 3.0  # TDF truncation, voxels
+    frame: str = "box"  # one of FRAMES (inputs.model_inputs)
 
     def to_dict(self) -> dict:
         return asdict(self)

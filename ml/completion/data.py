@@ -28,9 +28,9 @@ class Sample:
     top: int | None = None  # the room's top layer where the scan stopped below it (records.scan_top)
 
 
-def load_sample(folder: Path, encoding: str = "ftdf") -> Sample:
+def load_sample(folder: Path, encoding: str = "ftdf", frame: str = "box") -> Sample:
     metadata, arrays = read_record(folder)
-    inputs = [torch.from_numpy(x) for x in record_inputs(metadata, arrays, encoding)]
+    inputs = [torch.from_numpy(x) for x in record_inputs(metadata, arrays, encoding, frame)]
     levels = range(len(metadata["levels"]))
     tdfs = [torch.from_numpy(arrays[f"target_tdf_{level}"][None].astype(np.float32)) for level in levels]
     classes = [torch.from_numpy(arrays[f"target_class_{level}"].astype(np.int64)) for level in levels]
@@ -41,7 +41,7 @@ class RecordDataset(torch.utils.data.Dataset):
     """The records of one split (train, val, test or all) of a dataset folder."""
 
     def __init__(self, folder, split: str, encoding: str = "ftdf", augment: bool = False, yaw_deg: float = 5.0,
-                 yaw_fraction: float = 0.25, seed: int = 0):
+                 yaw_fraction: float = 0.25, seed: int = 0, frame: str = "box"):
         self.folder = Path(folder)
         data = read_dataset_json(folder)
         self.d_max = data["d_max"]
@@ -50,24 +50,25 @@ class RecordDataset(torch.utils.data.Dataset):
         if not self.records:
             raise InputError(f"{folder}: no records in split {split!r}")
         self.encoding, self.augment, self.yaw_deg, self.yaw_fraction = encoding, augment, yaw_deg, yaw_fraction
+        self.frame = frame
         self.rng = np.random.default_rng(seed)
 
     def __len__(self) -> int:
         return len(self.records)
 
     def __getitem__(self, index) -> Sample:
-        sample = load_sample(self.folder / self.records[index]["path"], self.encoding)
+        sample = load_sample(self.folder / self.records[index]["path"], self.encoding, self.frame)
         if self.augment:
             # the yaw resamples the grids and recomputes their distance fields (a few tenths of a
             # second per room), so only a share of the samples get one
             yaw = float(self.rng.uniform(-self.yaw_deg, self.yaw_deg)) if self.rng.random() < self.yaw_fraction else 0.0
             sample = augment(sample, int(self.rng.integers(4)), bool(self.rng.integers(2)), yaw, self.d_max,
-                             self.encoding)
+                             self.encoding, self.frame, self.voxel_sizes[-1])
         return sample
 
 
 def augment(sample: Sample, quarter_turns: int, flip: bool, yaw_deg: float, d_max: int,
-            encoding: str = "ftdf") -> Sample:
+            encoding: str = "ftdf", frame: str = "box", voxel_size: float = 0.05) -> Sample:
     """Rotate every level by quarter_turns x 90 degrees about the vertical axis, flip along x,
     then turn by a small yaw (nearest resampling of occupancy and classes, distance fields
     recomputed from them, so inputs and targets stay exact encodings of the moved room)."""
@@ -89,7 +90,7 @@ def augment(sample: Sample, quarter_turns: int, flip: bool, yaw_deg: float, d_ma
             classes[level] = torch.from_numpy(turned.astype(np.int64))
             tdfs[level] = torch.from_numpy(target_tdf(turned > 0, d_max)[None])
         # the frame, column and line channels of the turned scan
-        inputs = [torch.from_numpy(x) for x in model_inputs(channels, occupied, d_max, sample.top)]
+        inputs = [torch.from_numpy(x) for x in model_inputs(channels, occupied, d_max, sample.top, frame, voxel_size)]
     return Sample(inputs, tdfs, classes, sample.record, sample.top)
 
 

@@ -109,14 +109,14 @@ def label_record(network, folder: Path, budget: int = DEFAULT_BUDGET, turns: int
                  encoding: str = "ftdf") -> RoomLabels:
     """A record's room completed and labeled on every level, from its scan encoded as `encoding`."""
     metadata, arrays = read_record(Path(folder))
-    return _room_labels(network, record_inputs(metadata, arrays, encoding), record_specs(folder), metadata["id"],
-                        budget, turns)
+    inputs = record_inputs(metadata, arrays, encoding, network.config["frame"])
+    return _room_labels(network, inputs, record_specs(folder), metadata["id"], budget, turns)
 
 
 def label_points(network, points: np.ndarray, box, name: str, budget: int = DEFAULT_BUDGET,
                  turns: int = TURNS) -> RoomLabels:
     """A scanned room completed and labeled on the grids of its `box` (floor to ceiling)."""
-    inputs, specs = encode_points(points, box)
+    inputs, specs = encode_points(points, box, frame=network.config["frame"])
     return _room_labels(network, inputs, specs, name, budget, turns)
 
 

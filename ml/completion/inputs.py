@@ -12,9 +12,12 @@ cloud is encoded with exactly the export's code (`encode_points`), a record's sc
 import numpy as np
 from scipy import ndimage
 
-from dataset_tools.dataset.grids import occupancy, room_specs, scan_fields, surface_channel
+from dataset_tools.dataset.grids import ROOM_MARGIN, occupancy, room_specs, scan_fields, surface_channel
 from dataset_tools.dataset.records import ExportSettings, scan_top
 from dataset_tools.errors import InputError
+from dataset_tools.scanning.storeys import OPEN_TOP_HEIGHT
+
+from .config import FRAMES
 
 
 def scan_box(occupied: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -81,12 +84,52 @@ def line_channels(occupied: np.ndarray, low, high) -> np.ndarray:
     return np.stack([np.maximum(along_x, along_y), np.minimum(along_x, along_y)]).astype(np.float32)
 
 
+def footprint_channels(occupied: np.ndarray, floor: int, open_top: int, reach: float) -> np.ndarray:
+    """(8, x, y, z): the frame, column and line channels of the "floor" inputs, which know the
+    floor's layer and the scan's own voxels but nothing of its bounding box.
+
+    Frame: how far each voxel lies above the floor (clipped to `reach`), its height above the
+    floor up to `open_top` layers, and how far it lies inside the scan's footprint (its scanned
+    columns, holes filled), clipped to `reach`. Columns: the share of scanned voxels from the
+    voxel up to `open_top` layers above the floor and from the floor up to it, and the nearness
+    to a scanned column of `column_channels`. Lines: the larger and smaller share of scanned
+    voxels along the voxel's x and y lines, over the footprint's length on that line.
+
+    Why: a scan that stops at 1.3 m, or sees half a room, has a bounding box that is not the
+    room's, and the box channels then put a ceiling on the tops of wardrobes or a wall through
+    the middle of the room. The floor is what the real-scan front end finds on every scan, and
+    the footprint of an L-shaped room is the L, not its box."""
+    occupied = np.asarray(occupied, dtype=bool)
+    shape = occupied.shape
+    count = occupied.astype(np.float32)
+    z = np.arange(shape[2], dtype=np.float32) - floor
+    reach = np.float32(reach)
+    footprint = ndimage.binary_fill_holes(occupied.any(axis=2))
+    inside = ndimage.distance_transform_edt(np.pad(footprint, 1))[1:-1, 1:-1] - 1  # the grid's edge is outside
+    above = np.cumsum(count[..., ::-1], axis=2)[..., ::-1] / np.maximum(open_top - z + 1, 1)
+    below = np.cumsum(count, axis=2) / np.maximum(z + 1, 1)
+    near = column_channels(occupied, (0, 0, 0), np.array(shape) - 1, reach)[2]
+    along_x = count.sum(axis=0, keepdims=True) / np.maximum(footprint.sum(axis=0), 1)[None, :, None]
+    along_y = count.sum(axis=1, keepdims=True) / np.maximum(footprint.sum(axis=1), 1)[:, None, None]
+    along_x, along_y = np.broadcast_arrays(along_x, along_y)
+    channels = [(np.clip(z, 0, reach) + 1) / (reach + 1), (np.clip(z, 0, open_top) + 1) / (open_top + 1),
+                (np.clip(inside, 0, reach)[..., None] + 1) / (reach + 1), above, below, near,
+                np.maximum(along_x, along_y), np.minimum(along_x, along_y)]
+    return np.stack([np.broadcast_to(np.minimum(c, 1), shape) for c in channels]).astype(np.float32)
+
+
 def model_inputs(scan_channels: list[np.ndarray], occupied_finest: np.ndarray, d_max: float,
-                 top: int | None = None) -> list[np.ndarray]:
+                 top: int | None = None, frame: str = "box", voxel_size: float = 0.05) -> list[np.ndarray]:
     """Per level (10, x, y, z) float32: the level's two scan channels followed by its frame,
     column and line channels, from the finest level's occupied voxels (levels coarse to fine; a
-    coarser voxel counts as scanned when any finest voxel inside it is). The channels' box is the
-    scan's own, its top at finest voxel `top` if given."""
+    coarser voxel counts as scanned when any finest voxel inside it is).
+
+    `frame` "box": the channels' box is the scan's own, its top at finest voxel `top` if given.
+    "floor": `footprint_channels`, from the floor at the grids' ROOM_MARGIN (where records and
+    the real-scan front end both put it) and OPEN_TOP_HEIGHT above it, with finest voxels of
+    `voxel_size` metres; `top` is not used."""
+    if frame not in FRAMES:
+        raise InputError(f"unknown input frame {frame!r} ({' or '.join(FRAMES)})")
     occupied_finest = np.asarray(occupied_finest, dtype=bool)
     low, high = scan_box(occupied_finest)
     if top is not None:
@@ -97,15 +140,20 @@ def model_inputs(scan_channels: list[np.ndarray], occupied_finest: np.ndarray, d
         scan = np.asarray(channels, dtype=np.float32)
         shape = scan.shape[-3:]
         occupied = occupied_finest.reshape(shape[0], factor, shape[1], factor, shape[2], factor).any(axis=(1, 3, 5))
+        if frame == "floor":
+            open_top = int(round(OPEN_TOP_HEIGHT / (voxel_size * factor)))
+            inputs.append(np.concatenate([scan, footprint_channels(occupied, int(ROOM_MARGIN // factor), open_top,
+                                                                   d_max)]))
+            continue
         box = low // factor, high // factor
         inputs.append(np.concatenate([scan, frame_channels(shape, *box, d_max), column_channels(occupied, *box, d_max),
                                       line_channels(occupied, *box)]))
     return inputs
 
 
-def record_inputs(metadata: dict, arrays: dict, encoding: str = "ftdf") -> list[np.ndarray]:
+def record_inputs(metadata: dict, arrays: dict, encoding: str = "ftdf", frame: str = "box") -> list[np.ndarray]:
     """Per level (10, x, y, z) of a record (`read_record`'s metadata and arrays), its scan
-    encoded as `encoding`: "ftdf", or "tsdf" (the baseline's)."""
+    encoded as `encoding`: "ftdf", or "tsdf" (the baseline's), its other channels in `frame`."""
     d_max = metadata["d_max"]
     channels = []
     for level in range(len(metadata["levels"])):
@@ -117,10 +165,11 @@ def record_inputs(metadata: dict, arrays: dict, encoding: str = "ftdf") -> list[
         else:
             raise InputError(f"unknown input encoding {encoding!r} (ftdf or tsdf)")
     finest = len(metadata["levels"]) - 1
-    return model_inputs(channels, arrays[f"surface_{finest}"] >= 0.5, d_max, top=scan_top(metadata))
+    return model_inputs(channels, arrays[f"surface_{finest}"] >= 0.5, d_max, scan_top(metadata), frame,
+                        metadata["levels"][-1]["voxel_size"])
 
 
-def encode_points(points: np.ndarray, box, settings: ExportSettings = ExportSettings()):
+def encode_points(points: np.ndarray, box, settings: ExportSettings = ExportSettings(), frame: str = "box"):
     """(inputs per level (10, x, y, z), specs): the export's encoding of a scanned room whose
     floor, walls and ceiling span `box` ((low, high), m), with the room-frame, column and line
     channels of that box, as a record gets them from its room: their top is the box's (the
@@ -132,4 +181,5 @@ def encode_points(points: np.ndarray, box, settings: ExportSettings = ExportSett
     occupied = occupancy(points, specs[-1])
     channels = [np.stack([field / settings.d_max, surface_channel(field, settings.d_max)])
                 for field in scan_fields(occupied, len(specs), settings.d_max)]
-    return model_inputs(channels, occupied, settings.d_max, top=specs[-1].layer(box[1][2])), specs
+    return model_inputs(channels, occupied, settings.d_max, specs[-1].layer(box[1][2]), frame,
+                        settings.voxel_sizes[-1]), specs

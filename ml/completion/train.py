@@ -57,18 +57,20 @@ def train(data, out, config: TrainConfig = TrainConfig(), model_config: ModelCon
     path of the best checkpoint. `init`: a completion checkpoint whose weights (and widths) a new
     run starts from instead of random ones, to fine-tune a model on a grown or another dataset
     with its own schedule, optimizer and best checkpoint; a run that resumes ignores it. Of
-    `model_config` a run from `init` takes only `dilated_blocks`, to grow the network."""
+    `model_config` a run from `init` takes only `dilated_blocks`, to grow the network, and
+    `frame`, to teach it inputs of another frame."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
+    model = CompletionNetwork(model_config) if init is None else _initial_weights(init, model_config)
+    frame = model.config.frame
     train_set = RecordDataset(data, "train", config.encoding, augment=config.augment, yaw_fraction=config.yaw_fraction,
-                              seed=config.seed)
+                              seed=config.seed, frame=frame)
     try:
-        val_set = RecordDataset(data, "val", config.encoding)
+        val_set = RecordDataset(data, "val", config.encoding, frame=frame)
     except ValueError:
-        val_set = RecordDataset(data, "train", config.encoding)
-    model = CompletionNetwork(model_config) if init is None else _initial_weights(init, model_config.dilated_blocks)
+        val_set = RecordDataset(data, "train", config.encoding, frame=frame)
     weights = torch.tensor(config.class_weights, dtype=torch.float32)
 
     def make_optimizer(network):
@@ -90,15 +92,17 @@ def train(data, out, config: TrainConfig = TrainConfig(), model_config: ModelCon
                         lambda network: evaluate_loss(network, val_set, config, weights), progress)
 
 
-def _initial_weights(checkpoint, dilated_blocks: int) -> CompletionNetwork:
-    """The checkpoint's network, grown by the dilated blocks it lacks. A new block's last conv
-    starts at zero, so the block passes its input through and the grown network computes what
-    the checkpoint's did: fine-tuning widens the context without unlearning the rest."""
+def _initial_weights(checkpoint, model_config: ModelConfig) -> CompletionNetwork:
+    """The checkpoint's network in `model_config`'s frame, grown by the dilated blocks it lacks.
+    A new block's last conv starts at zero, so the block passes its input through and the grown
+    network computes what the checkpoint's did: fine-tuning widens the context without
+    unlearning the rest."""
     model, _ = load(checkpoint, "completion")
-    had = model.config.dilated_blocks
+    had, dilated_blocks = model.config.dilated_blocks, model_config.dilated_blocks
     if dilated_blocks <= had:
+        model.config = replace(model.config, frame=model_config.frame)
         return model
-    grown = CompletionNetwork(replace(model.config, dilated_blocks=dilated_blocks))
+    grown = CompletionNetwork(replace(model.config, dilated_blocks=dilated_blocks, frame=model_config.frame))
     with torch.no_grad():
         for level in grown.levels:
             for block in level.scan[grown.config.scan_blocks + had:]:  # the new blocks

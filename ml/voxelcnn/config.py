@@ -10,6 +10,7 @@ from dataset_tools.classes import NUM_CLASSES
 class VoxelCNNConfig:
     channels: tuple = (16, 32, 64, 64)  # feature maps per block (not given in the paper)
     height: bool = True  # a relative-height input channel beside the density (module docstring)
+    frame: str = "box"  # what the height is relative to: the scan's extent, or the floor (inputs.input_channels)
     classes: int = NUM_CLASSES
 
     def to_dict(self) -> dict:

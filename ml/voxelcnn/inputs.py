@@ -3,6 +3,12 @@ channels of them, and the 21^3 cubes around voxels that it trains on."""
 
 import numpy as np
 
+from dataset_tools.dataset.grids import ROOM_MARGIN
+from dataset_tools.errors import InputError
+from dataset_tools.scanning.storeys import OPEN_TOP_HEIGHT
+
+from ..completion.config import FRAMES
+
 CUBE = 21  # voxels per side of a cube (paper 3.1)
 
 
@@ -16,17 +22,28 @@ def density_grid(points: np.ndarray, origin, voxel_size: float, shape) -> np.nda
     return np.log1p(counts)
 
 
-def input_channels(density: np.ndarray, height: bool, top: int | None = None) -> np.ndarray:
-    """(c, x, y, z) float32 network input: the density and, with `height`, each voxel's height
-    between the lowest (0) and highest (1) occupied voxel of the scan, or the layer `top` where
-    the room's top is known apart from the scan: a real scan that stops below its ceiling would
-    make its own top the room's (on docs/results.md's real room, floor recall 0.40 instead of 0.86)."""
+def input_channels(density: np.ndarray, height: bool, top: int | None = None, frame: str = "box",
+                   voxel_size: float = 0.05) -> np.ndarray:
+    """(c, x, y, z) float32 network input: the density and, with `height`, each voxel's height.
+
+    `frame` "box": between the lowest (0) and highest (1) occupied voxel of the scan, or the
+    layer `top` where the room's top is known apart from the scan: a real scan that stops below
+    its ceiling would make its own top the room's (on docs/results.md's real room, floor recall
+    0.40 instead of 0.86). "floor": above the floor, at the grid's ROOM_MARGIN as in every
+    record and real room, in units of OPEN_TOP_HEIGHT (voxels of `voxel_size` metres), which no
+    scan's extent moves."""
+    if frame not in FRAMES:
+        raise InputError(f"unknown input frame {frame!r} ({' or '.join(FRAMES)})")
     if not height:
         return density[None].astype(np.float32)
-    levels = np.flatnonzero((density > 0).any(axis=(0, 1)))
-    low, high = (levels[0], levels[-1]) if len(levels) else (0, 0)
-    high = high if top is None else top
-    relative = (np.arange(density.shape[2], dtype=np.float32) - low) / max(high - low, 1)
+    layers = np.arange(density.shape[2], dtype=np.float32)
+    if frame == "floor":
+        relative = (layers - int(ROOM_MARGIN)) * np.float32(voxel_size / OPEN_TOP_HEIGHT)
+    else:
+        levels = np.flatnonzero((density > 0).any(axis=(0, 1)))
+        low, high = (levels[0], levels[-1]) if len(levels) else (0, 0)
+        high = high if top is None else top
+        relative = (layers - low) / max(high - low, 1)
     return np.stack([density.astype(np.float32), np.broadcast_to(relative, density.shape)])
 
 

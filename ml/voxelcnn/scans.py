@@ -30,6 +30,11 @@ class ScanGrid:
     labels: np.ndarray  # (x, y, z) uint8, majority class of the scan's points, 0 where none
     occupied: np.ndarray  # (n, 3) voxel indices with points
     top: int | None = None  # the room's top layer where the scan stopped below it (records.scan_top)
+    voxel_size: float = 0.05  # metres
+
+    def channels(self, config) -> np.ndarray:
+        """The network's input for this scan (`config`: a VoxelCNNConfig)."""
+        return input_channels(self.density, config.height, self.top, config.frame, self.voxel_size)
 
 
 def scan_grid(folder: Path) -> ScanGrid:
@@ -39,7 +44,8 @@ def scan_grid(folder: Path) -> ScanGrid:
     points, classes = read_point_cloud(folder / "scan.ply")
     density = density_grid(points, spec.origin, spec.voxel_size, spec.shape)
     labels = majority_vote(points, classes, spec)
-    return ScanGrid(folder.name, density, labels, np.argwhere(density > 0), scan_top(read_record_json(folder)))
+    return ScanGrid(folder.name, density, labels, np.argwhere(density > 0), scan_top(read_record_json(folder)),
+                    spec.voxel_size)
 
 
 def thin_like_export(points: np.ndarray, spacing: float = 0.01) -> np.ndarray:
@@ -48,11 +54,13 @@ def thin_like_export(points: np.ndarray, spacing: float = 0.01) -> np.ndarray:
     return kept.astype(np.float64)
 
 
-def classify(network, density: np.ndarray, top: int | None = None) -> np.ndarray:
-    """(x, y, z) uint8 classes of a whole grid in one fully convolutional pass (0 where empty);
-    `top`: the room's top layer, where known apart from the scan (`input_channels`)."""
+def classify(network, density: np.ndarray, voxel_size: float, top: int | None = None) -> np.ndarray:
+    """(x, y, z) uint8 classes of a whole grid of `voxel_size` metres in one fully convolutional
+    pass (0 where empty); `top`: the room's top layer, where known apart from the scan (`input_channels`)."""
     (name,), (output,) = network.inputs, network.outputs
-    probabilities = network({name: input_channels(density, network.config["height"], top)[None]})[output]
+    config = network.config
+    inputs = input_channels(density, config["height"], top, config["frame"], voxel_size)
+    probabilities = network({name: inputs[None]})[output]
     classes = probabilities[1:].argmax(axis=0).astype(np.uint8) + 1  # an occupied voxel is never called empty
     classes[density == 0] = 0
     return classes
@@ -63,7 +71,7 @@ def label_record(network, folder: Path, budget: int, turns: int, encoding: str) 
     are the completion network's settings: the voxel CNN runs once, whole, on densities."""
     specs = record_specs(folder)
     grid = scan_grid(folder)
-    return _labels(network, grid.density, specs, Path(folder).name)
+    return _labels(network, grid.density, specs, Path(folder).name, grid.top)
 
 
 def label_points(network, points: np.ndarray, box, name: str, budget: int, turns: int) -> RoomLabels:
@@ -80,4 +88,5 @@ def label_points(network, points: np.ndarray, box, name: str, budget: int, turns
 
 
 def _labels(network, density: np.ndarray, specs, name: str, top: int | None = None) -> RoomLabels:
-    return RoomLabels(name, specs, {len(specs) - 1: classify(network, density, top)}, {}, density > 0)
+    classes = classify(network, density, specs[-1].voxel_size, top)
+    return RoomLabels(name, specs, {len(specs) - 1: classes}, {}, density > 0)

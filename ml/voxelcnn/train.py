@@ -19,7 +19,7 @@ from dataset_tools.errors import InputError
 
 from ..training_loop import Run, descend, run_training
 from .config import VoxelCNNConfig, VoxelCNNTrainConfig
-from .inputs import cubes_at, input_channels
+from .inputs import cubes_at
 from .network import VoxelCNN
 from .scans import ScanGrid, scan_grid
 
@@ -46,7 +46,7 @@ def validation_loss(model, grids: list[ScanGrid]) -> float:
     total, count = 0.0, 0
     with torch.no_grad():
         for grid in grids:
-            logits = model.dense(torch.from_numpy(input_channels(grid.density, model.config.height, grid.top))[None])
+            logits = model.dense(torch.from_numpy(grid.channels(model.config))[None])
             at = tuple(grid.occupied.T)
             total += float(F.cross_entropy(logits[(slice(None), *at)].T,
                                            torch.from_numpy(grid.labels[at].astype(np.int64)), reduction="sum"))
@@ -67,7 +67,7 @@ def train_voxelcnn(data, out, config: VoxelCNNTrainConfig = VoxelCNNTrainConfig(
         raise InputError(f"{data}: no training records")
     val_grids = [scan_grid(f) for f in (folders["val"] or folders["train"])[: config.val_rooms]]
     model = VoxelCNN(model_config)
-    inputs = [input_channels(grid.density, model.config.height, grid.top) for grid in train_grids]
+    inputs = [grid.channels(model.config) for grid in train_grids]
 
     def step(network, optimizer, index, rng):
         cubes, labels = sample_batch(train_grids, inputs, config.batch_size, rng, config.augment)

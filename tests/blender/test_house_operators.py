@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from scene_helpers import fingerprint, labels_of
 
+from dataset_tools.classes import OBJECT
 from dataset_tools.formats.trajectories import read_trajectory, write_trajectory
 from dataset_tools.houses.files import read_house_json, read_room, write_house
 from dataset_tools.houses.generator import generate_house, house_seed
@@ -36,6 +37,18 @@ def test_generate_house_builds_labeled_rooms_with_trajectories(empty_file):
             assert np.allclose(np.array(camera.matrix_world), expected[frame - 1], atol=1e-4)
         assert camera.motion_path is not None
     assert bpy.context.scene.frame_end >= 40
+
+
+def test_generate_house_with_varied_clutter_matches_the_toolkits(empty_file):
+    assert bpy.ops.pstruct.generate_house(seed=3, poses=5, clutter='VARIED') == {'FINISHED'}
+    house = generate_house(3, poses=5, clutter="varied")
+    names = {name for room in house.rooms for name in room.parts}
+    assert {"Curtain 1", "Picture 1"} <= names
+    meshes = [o for c in room_collections() for o in c.objects if o.type == 'MESH']
+    assert len(meshes) == sum(len(room.parts) for room in house.rooms)
+    assert sum(len(o.data.polygons) for o in meshes) == sum(len(room.mesh.faces) for room in house.rooms)
+    curtains = [o for o in meshes if o.name.split(" ", 1)[1].startswith("Curtain")]  # named "<room> Curtain 1"
+    assert curtains and all((labels_of(o) == OBJECT).all() for o in curtains)
 
 
 @pytest.mark.parametrize("fmt, name", [("tum", "walk.txt"), ("nerf", "transforms.json"), ("colmap", "images.txt")])
