@@ -4,10 +4,12 @@ import numpy as np
 import pytest
 from matplotlib.path import Path as Polygon
 
+from dataset_tools.classes import OBJECT
 from dataset_tools.errors import InputError
 from dataset_tools.geometry import triangle_normals_and_areas
 from dataset_tools.houses.clutter import KINDS
 from dataset_tools.houses.generator import generate_house
+from dataset_tools.mesh import cylinder, ellipsoid
 
 WALL_HUNG = ("curtain", "radiator", "whiteboard", "picture")
 
@@ -62,6 +64,23 @@ def test_round_parts_and_thin_parts_are_not_boxes(houses):
     chair = next(mesh for room in rooms for mesh in pieces(room, "round_table"))
     low = chair.vertices[chair.vertices[:, 2] < chair.vertices[:, 2].min() + 0.2]
     assert len(low) > 8  # legs and a pedestal down to the floor, not one block
+
+
+@pytest.mark.parametrize("mesh, volume, area", [
+    (cylinder(0.5, 2.0, OBJECT, (1, 2, 3), 48), np.pi * 0.25 * 2, 2 * np.pi * 0.5 * 2 + 2 * np.pi * 0.25),
+    (ellipsoid((0.3, 0.3, 0.3), OBJECT, (0, 0, 1), 24, 48), 4 / 3 * np.pi * 0.3 ** 3, 4 * np.pi * 0.09),
+])
+def test_round_primitives_are_closed_with_outward_normals(mesh, volume, area):
+    """Their signed volume (divergence theorem) is positive, so the normals face out, and it and
+    their area are the solid's within 2 % at these resolutions."""
+    t = mesh.triangles - mesh.vertices.mean(axis=0)
+    signed = np.einsum("ij,ij->i", t[:, 0], np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])).sum() / 6
+    assert signed == pytest.approx(volume, rel=0.02)
+    assert triangle_normals_and_areas(mesh.triangles)[1].sum() == pytest.approx(area, rel=0.02)
+    _, same = np.unique(np.round(mesh.vertices, 9), axis=0, return_inverse=True)  # a pole's ring is one point
+    faces = same.reshape(-1)[mesh.faces]
+    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    assert (np.unique(edges, axis=0, return_counts=True)[1] == 2).all()  # every edge between two faces: closed
 
 
 def test_box_houses_keep_their_furniture():
