@@ -9,11 +9,13 @@ clutter accuracy; a point of no room, or one the labeler left empty, counts as w
 without a true label are left out.
 
 Rooms: labeled point clouds as the toolkit writes them (`--labeled FILE.ply`: x, y, z and
-`semantic_class`, our class ids, as in `ml predict SCAN`'s `<name>_points.ply`) and ScanNet
+`semantic_class`, our class ids, as in `ml predict SCAN`'s `<name>_points.ply`; two ship:
+tests/data/real_scans/room_scan*_labeled.ply, from bench/pcl_room_labels.py) and ScanNet
 scenes (`--scannet SCENE_vh_clean_2.ply`, its `.labels.ply` beside it, NYU40 labels mapped by
 bench/nyu40_mesh.py). ScanNet's and S3DIS's terms allow research use only: keep their files in a
 cache outside the repository and use them only to measure (docs/results.md).
-Run: .venv/bin/python -m bench.real_scans --scannet CACHE/scene0470_00_vh_clean_2.ply --labeled CACHE/*.ply
+Run: .venv/bin/python -m bench.real_scans --labeled tests/data/real_scans/room_scan*_labeled.ply
+(and --scannet CACHE/scene0470_00_vh_clean_2.ply)
 """
 
 import argparse

@@ -41,7 +41,8 @@ def test_the_shipped_checkpoint_is_small_and_loads_with_weights_only():
     assert path.stat().st_size <= 20 * 2**20
     state = torch.load(path, map_location="cpu", weights_only=True)
     shipped = ModelConfig(dilated_blocks=3)  # the defaults, grown by the recipe's last run (docs/results.md)
-    assert state["config"] == shipped.to_dict() and [c["name"] for c in state["classes"]][1] == "floor"
+    # a config of a field's default may lack it (written before `frame` was one): it reads as the default
+    assert ModelConfig(**state["config"]) == shipped and [c["name"] for c in state["classes"]][1] == "floor"
     model, _ = checkpoints.load(path)
     assert sum(p.numel() for p in model.parameters()) == sum(p.numel() for p in type(model)(shipped).parameters())
 

@@ -4,9 +4,11 @@ hand a network of a few layers what lies metres away.
 Per level (coarse to fine) the input is (10, x, y, z): FTDF / d_max and the surface channel (or
 the projective TSDF / d_max and a known-space channel for the baseline encoding), then the three
 room-frame channels of `frame_channels`, the three column channels of `column_channels` and the
-two line channels of `line_channels`, all computed from the scan's occupied voxels. A raw point
-cloud is encoded with exactly the export's code (`encode_points`), a record's scan by
-`record_inputs`. All numpy, float32: the onnx backend reads these without torch.
+two line channels of `line_channels`, all computed from the scan's occupied voxels and its
+bounding box; or, in the "floor" frame, the same eight from the floor and the scan's footprint
+(`footprint_channels`). A raw point cloud is encoded with exactly the export's code
+(`encode_points`), a record's scan by `record_inputs`. All numpy, float32: the onnx backend reads
+these without torch.
 """
 
 import numpy as np
