@@ -64,11 +64,16 @@ def column_channels(occupied: np.ndarray, low, high, reach: float) -> np.ndarray
     z = np.arange(occupied.shape[2], dtype=np.float32)
     above = np.cumsum(count[..., ::-1], axis=2)[..., ::-1] / np.maximum(float(high[2]) - z + 1, 1)
     below = np.cumsum(count, axis=2) / np.maximum(z - float(low[2]) + 1, 1)
+    return np.stack([above, below, near_channel(occupied, reach)]).astype(np.float32)
+
+
+def near_channel(occupied: np.ndarray, reach: float) -> np.ndarray:
+    """(x, y, z): how near each voxel's column lies to a column with anything scanned (1 on one,
+    falling to 1 / (reach + 1) from reach voxels away), the same up the whole column."""
     seen = occupied.any(axis=2)
     distance = ndimage.distance_transform_edt(~seen) if seen.any() else np.full(seen.shape, reach)
     near = (reach + 1 - np.clip(distance, 0, reach)) / (reach + 1)
-    near = np.broadcast_to(near[..., None], occupied.shape)
-    return np.stack([above, below, near]).astype(np.float32)
+    return np.broadcast_to(near[..., None], occupied.shape)
 
 
 def line_channels(occupied: np.ndarray, low, high) -> np.ndarray:
@@ -94,7 +99,7 @@ def footprint_channels(occupied: np.ndarray, floor: int, open_top: int, reach: f
     floor up to `open_top` layers, and how far it lies inside the scan's footprint (its scanned
     columns, holes filled), clipped to `reach`. Columns: the share of scanned voxels from the
     voxel up to `open_top` layers above the floor and from the floor up to it, and the nearness
-    to a scanned column of `column_channels`. Lines: the larger and smaller share of scanned
+    to a scanned column (`near_channel`). Lines: the larger and smaller share of scanned
     voxels along the voxel's x and y lines, over the footprint's length on that line.
 
     Why: a scan that stops at 1.3 m, or sees half a room, has a bounding box that is not the
@@ -110,7 +115,7 @@ def footprint_channels(occupied: np.ndarray, floor: int, open_top: int, reach: f
     inside = ndimage.distance_transform_edt(np.pad(footprint, 1))[1:-1, 1:-1] - 1  # the grid's edge is outside
     above = np.cumsum(count[..., ::-1], axis=2)[..., ::-1] / np.maximum(open_top - z + 1, 1)
     below = np.cumsum(count, axis=2) / np.maximum(z + 1, 1)
-    near = column_channels(occupied, (0, 0, 0), np.array(shape) - 1, reach)[2]
+    near = near_channel(occupied, reach)
     along_x = count.sum(axis=0, keepdims=True) / np.maximum(footprint.sum(axis=0), 1)[None, :, None]
     along_y = count.sum(axis=1, keepdims=True) / np.maximum(footprint.sum(axis=1), 1)[:, None, None]
     along_x, along_y = np.broadcast_arrays(along_x, along_y)
@@ -133,9 +138,10 @@ def model_inputs(scan_channels: list[np.ndarray], occupied_finest: np.ndarray, d
     if frame not in FRAMES:
         raise InputError(f"unknown input frame {frame!r} ({' or '.join(FRAMES)})")
     occupied_finest = np.asarray(occupied_finest, dtype=bool)
-    low, high = scan_box(occupied_finest)
-    if top is not None:
-        high = np.r_[high[:2], top]
+    if frame == "box":
+        low, high = scan_box(occupied_finest)
+        if top is not None:
+            high = np.r_[high[:2], top]
     inputs = []
     for level, channels in enumerate(scan_channels):
         factor = 2 ** (len(scan_channels) - 1 - level)
