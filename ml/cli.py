@@ -55,6 +55,8 @@ def cmd_train(args) -> int:
                          f"the {args.model} trainer starts from random weights")
     if args.model == "arrangement" and args.frame != "box":
         raise InputError("--frame is for the networks that read a scan's voxels; ArrangementNet reads floor plans")
+    if args.model == "voxelcnn" and args.frame == "none":
+        raise InputError("--frame none is the completion network's; the voxel CNN without a frame is --density-only")
     if args.model == "arrangement":
         from .floorplan.train import train_arrangement
 
@@ -279,8 +281,9 @@ def _add_train(sub) -> None:
                                  "are added, starting as identity (docs/model.md)")
     command.add_argument("--frame", choices=FRAMES, default=widths.frame,
                          help="what the inputs know of the room beside the scan's voxels: the scan's bounding box "
-                              "(default), or only the floor (and, for the completion network, the scan's "
-                              "footprint); with --init it replaces the checkpoint's (docs/model.md)")
+                              "(default), only the floor (and, for the completion network, the scan's "
+                              "footprint), or nothing (completion network); with --init it replaces the "
+                              "checkpoint's (docs/model.md)")
     command.add_argument_group("voxel CNN").add_argument(
         "--density-only", action="store_true",
         help="the paper's density input alone, without the relative-height channel")

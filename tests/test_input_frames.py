@@ -1,5 +1,8 @@
 """The completion network's "floor" frame: channels that know the floor and the scan's own voxels, never its box."""
 
+import subprocess
+import sys
+
 import numpy as np
 from scipy import ndimage
 
@@ -70,3 +73,21 @@ def test_every_level_puts_the_floor_at_the_grids_margin():
     for inputs, floor in zip(levels, (0, 0, 1)):
         assert np.allclose(inputs[2][0, 0, :floor + 1], 1 / (REACH + 1))
         assert np.isclose(inputs[2][0, 0, floor + 1], 2 / (REACH + 1))
+
+
+def test_the_none_frame_keeps_the_scans_two_channels_and_zeroes_the_rest():
+    occupied = np.zeros((16, 16, 16), bool)
+    occupied[2:14, 2:14, 1] = True
+    scans = [np.random.default_rng(level).random((2, n, n, n)).astype(np.float32) for level, n in enumerate((4, 8, 16))]
+    for inputs, scan in zip(model_inputs(scans, occupied, REACH, frame="none"), scans):
+        assert inputs.shape == (10, *scan.shape[1:]) and inputs.dtype == np.float32
+        assert np.array_equal(inputs[:2], scan) and not inputs[2:].any()
+    boxed = model_inputs(scans, occupied, REACH)  # the box frame's eight are not zero here
+    assert all(level[2:].any() for level in boxed)
+
+
+def test_the_voxel_cnn_without_a_frame_is_its_density_only_input(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "ml", "train", "--model", "voxelcnn", "--data", str(tmp_path),
+                           "--frame", "none", "--out", str(tmp_path / "run")], capture_output=True, text=True)
+    assert done.returncode != 0 and "the voxel CNN without a frame is --density-only" in done.stderr
+    assert "Traceback" not in done.stderr and not (tmp_path / "run").exists()

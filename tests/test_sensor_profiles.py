@@ -90,6 +90,18 @@ def test_a_laser_station_leaves_rings_on_the_floor(room):
     assert np.abs(steps - steps.round()).mean() < 0.1  # uniform phases would give 0.25
 
 
+def test_a_noisy_laser_spreads_its_points_off_the_surfaces_by_its_range_noise(room):
+    """A robot's tilting 2D laser (3 cm) scatters a wall's points over several 5 cm voxels, as
+    docs/results.md's real laser rooms show; a survey scanner (2 mm) keeps them on it."""
+    scanner, trajectory, mesh = room
+    spread = {}
+    for noise in (None, 0.03):
+        sensor = SensorDraw("laser", spacing=0.02, stations=1, range_noise=noise)
+        points, _ = sense(scanner, trajectory, sensor, *bounds(mesh), np.random.default_rng(0))
+        spread[noise] = np.percentile(surface_distance(mesh, points), 75)
+    assert spread[None] < 0.01 and 0.02 < spread[0.03] < 0.045  # 75th percentiles; 1 cm truth samples
+
+
 def test_the_mobile_profile_sees_the_ceiling_sparsely(room):
     scanner, trajectory, mesh = room
     low, high = bounds(mesh)
@@ -109,6 +121,9 @@ def test_profiles_are_drawn_per_record_and_unknown_ones_refused():
     crops = [d.top for d in draws if d.kind == "rgbd"]
     assert 0.3 < np.mean([c is not None for c in crops]) < 0.7
     assert all(1.0 <= c <= 2.2 for c in crops if c is not None)
+    noises = [d.range_noise for d in draws if d.kind == "laser"]
+    assert 0.002 <= min(noises) < 0.003 and 0.02 < max(noises) <= 0.03  # a survey scanner to a robot's 2D laser
+    assert all(d.range_noise is None for d in draws if d.kind != "laser")
     assert draws[0] == draw(("camera", "rgbd", "laser", "mobile"), np.random.default_rng(0))
     with pytest.raises(SensorError, match="unknown sensor profile 'kinect'; choose among camera, rgbd, laser, mobile"):
         check_sensors(["rgbd", "kinect"])

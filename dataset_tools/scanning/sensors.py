@@ -8,7 +8,8 @@
   edges), so no mesh is built; surfaces seen in fewer than MIN_OBSERVATIONS samples are holes.
 - laser: a terrestrial laser scanner on 1 to 4 stations along the trajectory, rays on an
   equal-angle grid of azimuth and elevation (rings of points on the floor around each station),
-  millimetre noise, and the shadows everything casts.
+  range noise from a survey scanner's 2 mm to a robot's tilting 2D laser's 3 cm, and the shadows
+  everything casts.
 - mobile: a spinning 16-beam LiDAR head (beams over +-15 degrees, its axis tilted forward)
   carried along the trajectory: lines of points, sparse ceilings, centimetre noise.
 
@@ -44,7 +45,8 @@ LASER_STATIONS = (1, 4)
 LASER_MIN_STEP = np.radians(0.15)  # the finest angular step (2,400 x 1,000 rays a station)
 LASER_REFERENCE_RANGE = 3.0  # m at which the laser's angular step gives the drawn spacing
 LASER_LOWEST = np.radians(-60)  # the tripod hides what lies below
-LASER_NOISE = (0.002, 0.0005)  # m, m per m: range noise sigma = a + b * range
+LASER_NOISE = (0.002, 0.03)  # m: the range a record's laser noise sigma at the station is drawn from (log-uniform)
+LASER_NOISE_PER_M = 0.0005  # m of range noise sigma per m of range, on top
 MOBILE_BEAMS = np.radians(np.linspace(-15, 15, 16))
 MOBILE_STEP = np.radians(0.2)  # azimuth step of one revolution
 MOBILE_TILT = (0.0, 45.0)  # degrees the spin axis leans forward, drawn per record
@@ -64,6 +66,7 @@ class SensorDraw:
     spacing: float | None = None  # m between points; None: every traced point (camera)
     top: float | None = None  # m above the floor where the scan stops; None: not cropped
     stations: int | None = None  # laser
+    range_noise: float | None = None  # laser: m of range noise sigma at the station; None: LASER_NOISE's least
     tilt_deg: float | None = None  # mobile
 
     def to_dict(self) -> dict:
@@ -89,8 +92,9 @@ def draw(kinds, rng: np.random.Generator) -> SensorDraw:
     top = float(rng.uniform(*CROP_HEIGHT)) if rng.random() < CROP_PROBABILITY[kind] else None
     stations = int(rng.integers(LASER_STATIONS[0], LASER_STATIONS[1] + 1)) if kind == "laser" else None
     tilt = float(rng.uniform(*MOBILE_TILT)) if kind == "mobile" else None
+    noise = float(np.exp(rng.uniform(*np.log(LASER_NOISE)))) if kind == "laser" else None
     return SensorDraw(kind, round(spacing, 5), None if top is None else round(top, 3), stations,
-                      None if tilt is None else round(tilt, 2))
+                      None if noise is None else round(noise, 5), None if tilt is None else round(tilt, 2))
 
 
 def sense(scanner: Scanner, trajectory: Trajectory, sensor: SensorDraw, low, high, rng: np.random.Generator,
@@ -132,7 +136,8 @@ def _laser(scanner, trajectory, sensor, rng, threads):
     for station in trajectory.positions[picks]:
         origins = np.broadcast_to(station.astype(np.float32), directions.shape)
         distance, hit_class = scanner.cast(origins, directions, threads)
-        sigma = LASER_NOISE[0] + LASER_NOISE[1] * distance[distance > 0]
+        noise = LASER_NOISE[0] if sensor.range_noise is None else sensor.range_noise
+        sigma = noise + LASER_NOISE_PER_M * distance[distance > 0]
         points.append(_along(origins, directions, distance, sigma, rng))
         classes.append(hit_class[distance > 0])
     return np.concatenate(points), np.concatenate(classes)

@@ -6,8 +6,9 @@ from dataclasses import asdict, dataclass, field
 
 # FTDF and surface channel (paper Eq. 1 and 3), then room-frame, column and line channels (ml.completion.data)
 INPUT_CHANNELS = 10
-# what the frame, column and line channels know: the scan's bounding box, or the floor and the scan's footprint
-FRAMES = ("box", "floor")
+# what the frame, column and line channels know: the scan's bounding box, the floor and the scan's
+# footprint, or nothing (all eight zero: the scan's two channels alone)
+FRAMES = ("box", "floor", "none")
 
 
 @dataclass(frozen=True)

@@ -6,9 +6,9 @@ the projective TSDF / d_max and a known-space channel for the baseline encoding)
 room-frame channels of `frame_channels`, the three column channels of `column_channels` and the
 two line channels of `line_channels`, all computed from the scan's occupied voxels and its
 bounding box; or, in the "floor" frame, the same eight from the floor and the scan's footprint
-(`footprint_channels`). A raw point cloud is encoded with exactly the export's code
-(`encode_points`), a record's scan by `record_inputs`. All numpy, float32: the onnx backend reads
-these without torch.
+(`footprint_channels`); in the "none" frame all eight are zero. A raw point cloud is encoded with
+exactly the export's code (`encode_points`), a record's scan by `record_inputs`. All numpy,
+float32: the onnx backend reads these without torch.
 """
 
 import numpy as np
@@ -19,7 +19,7 @@ from dataset_tools.dataset.records import ExportSettings, scan_top
 from dataset_tools.errors import InputError
 from dataset_tools.scanning.storeys import OPEN_TOP_HEIGHT
 
-from .config import FRAMES
+from .config import FRAMES, INPUT_CHANNELS
 
 
 def scan_box(occupied: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -134,7 +134,8 @@ def model_inputs(scan_channels: list[np.ndarray], occupied_finest: np.ndarray, d
     `frame` "box": the channels' box is the scan's own, its top at finest voxel `top` if given.
     "floor": `footprint_channels`, from the floor at the grids' ROOM_MARGIN (where records and
     the real-scan front end both put it) and OPEN_TOP_HEIGHT above it, with finest voxels of
-    `voxel_size` metres; `top` is not used."""
+    `voxel_size` metres; `top` is not used. "none": the eight are zero, so the network sees the
+    scan's two channels alone (the ablation that tells what the others are worth)."""
     if frame not in FRAMES:
         raise InputError(f"unknown input frame {frame!r} ({' or '.join(FRAMES)})")
     occupied_finest = np.asarray(occupied_finest, dtype=bool)
@@ -148,6 +149,9 @@ def model_inputs(scan_channels: list[np.ndarray], occupied_finest: np.ndarray, d
         scan = np.asarray(channels, dtype=np.float32)
         shape = scan.shape[-3:]
         occupied = occupied_finest.reshape(shape[0], factor, shape[1], factor, shape[2], factor).any(axis=(1, 3, 5))
+        if frame == "none":
+            inputs.append(np.concatenate([scan, np.zeros((INPUT_CHANNELS - len(scan), *shape), np.float32)]))
+            continue
         if frame == "floor":
             open_top = int(round(OPEN_TOP_HEIGHT / (voxel_size * factor)))
             inputs.append(np.concatenate([scan, footprint_channels(occupied, int(ROOM_MARGIN // factor), open_top,

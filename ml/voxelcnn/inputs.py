@@ -7,9 +7,8 @@ from dataset_tools.dataset.grids import ROOM_MARGIN
 from dataset_tools.errors import InputError
 from dataset_tools.scanning.storeys import OPEN_TOP_HEIGHT
 
-from ..completion.config import FRAMES
-
 CUBE = 21  # voxels per side of a cube (paper 3.1)
+HEIGHT_FRAMES = ("box", "floor")  # what the height channel is relative to (input_channels)
 
 
 def density_grid(points: np.ndarray, origin, voxel_size: float, shape) -> np.ndarray:
@@ -32,8 +31,9 @@ def input_channels(density: np.ndarray, height: bool, top: int | None = None, fr
     0.40 instead of 0.86). "floor": above the floor, at the grid's ROOM_MARGIN as in every
     record and real room, in units of OPEN_TOP_HEIGHT (voxels of `voxel_size` metres), which no
     scan's extent moves."""
-    if frame not in FRAMES:
-        raise InputError(f"unknown input frame {frame!r} ({' or '.join(FRAMES)})")
+    if frame not in HEIGHT_FRAMES:
+        raise InputError(f"unknown input frame {frame!r} for the voxel CNN ({' or '.join(HEIGHT_FRAMES)}; "
+                         "without a frame it is --density-only)")
     if not height:
         return density[None].astype(np.float32)
     layers = np.arange(density.shape[2], dtype=np.float32)
