@@ -1,4 +1,5 @@
-"""The completion network's "floor" frame: channels that know the floor and the scan's own voxels, never its box."""
+"""The completion network's frames beside the box: "floor", channels that know the floor and the scan's own
+voxels, never its box; and "none", no channels beside the scan's two."""
 
 import subprocess
 import sys

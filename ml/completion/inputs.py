@@ -148,10 +148,10 @@ def model_inputs(scan_channels: list[np.ndarray], occupied_finest: np.ndarray, d
         factor = 2 ** (len(scan_channels) - 1 - level)
         scan = np.asarray(channels, dtype=np.float32)
         shape = scan.shape[-3:]
-        occupied = occupied_finest.reshape(shape[0], factor, shape[1], factor, shape[2], factor).any(axis=(1, 3, 5))
         if frame == "none":
             inputs.append(np.concatenate([scan, np.zeros((INPUT_CHANNELS - len(scan), *shape), np.float32)]))
             continue
+        occupied = occupied_finest.reshape(shape[0], factor, shape[1], factor, shape[2], factor).any(axis=(1, 3, 5))
         if frame == "floor":
             open_top = int(round(OPEN_TOP_HEIGHT / (voxel_size * factor)))
             inputs.append(np.concatenate([scan, footprint_channels(occupied, int(ROOM_MARGIN // factor), open_top,
