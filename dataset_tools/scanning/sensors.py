@@ -88,13 +88,17 @@ def draw(kinds, rng: np.random.Generator) -> SensorDraw:
     kind = kinds[int(rng.integers(len(kinds)))]
     if kind == "camera":
         return SensorDraw()
-    spacing = float(np.exp(rng.uniform(*np.log(SPACING))))
+    spacing = _log_uniform(SPACING, rng)
     top = float(rng.uniform(*CROP_HEIGHT)) if rng.random() < CROP_PROBABILITY[kind] else None
     stations = int(rng.integers(LASER_STATIONS[0], LASER_STATIONS[1] + 1)) if kind == "laser" else None
     tilt = float(rng.uniform(*MOBILE_TILT)) if kind == "mobile" else None
-    noise = float(np.exp(rng.uniform(*np.log(LASER_NOISE)))) if kind == "laser" else None
+    noise = _log_uniform(LASER_NOISE, rng) if kind == "laser" else None
     return SensorDraw(kind, round(spacing, 5), None if top is None else round(top, 3), stations,
                       None if noise is None else round(noise, 5), None if tilt is None else round(tilt, 2))
+
+
+def _log_uniform(bounds, rng: np.random.Generator) -> float:
+    return float(np.exp(rng.uniform(*np.log(bounds))))
 
 
 def sense(scanner: Scanner, trajectory: Trajectory, sensor: SensorDraw, low, high, rng: np.random.Generator,
@@ -132,11 +136,11 @@ def _laser(scanner, trajectory, sensor, rng, threads):
     directions = np.stack([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)], axis=-1).reshape(-1, 3)
     directions = directions.astype(np.float32)
     picks = np.linspace(0, len(trajectory) - 1, sensor.stations + 2)[1:-1].round().astype(int)
+    noise = LASER_NOISE[0] if sensor.range_noise is None else sensor.range_noise
     points, classes = [], []
     for station in trajectory.positions[picks]:
         origins = np.broadcast_to(station.astype(np.float32), directions.shape)
         distance, hit_class = scanner.cast(origins, directions, threads)
-        noise = LASER_NOISE[0] if sensor.range_noise is None else sensor.range_noise
         sigma = noise + LASER_NOISE_PER_M * distance[distance > 0]
         points.append(_along(origins, directions, distance, sigma, rng))
         classes.append(hit_class[distance > 0])
